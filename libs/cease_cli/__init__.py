@@ -1,0 +1,1 @@
+"""The ``cease`` command line."""

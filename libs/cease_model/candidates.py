@@ -1,0 +1,110 @@
+"""Candidate vision trajectories for COOS (``genStates``/``genTrajs``, DESIGN.md §8.9).
+
+Aim points come from the three actions — ``a_traj`` (the end effector along the arm's future path), ``a_obs``
+(predicted SCE positions) and ``a_safe`` (potential SCEs) — and become per-step target vision states in four
+families: hold, go-and-dwell, A-then-B, track. A speed- and acceleration-limited servo follower turns targets into
+trajectories, so every candidate is feasible for the heads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import check_positive
+from .rig import RigGeometry
+
+
+@dataclass(frozen=True)
+class ServoLimits:
+    """Per-axis head limits: speed (rad/s) and acceleration (rad/s²). Defaults: STS3215 at 12 V, derated."""
+
+    speed: float = np.deg2rad(180.0)
+    accel: float = np.deg2rad(1500.0)
+
+    def __post_init__(self) -> None:
+        check_positive("servo.speed", self.speed)
+        check_positive("servo.accel", self.accel)
+
+
+def servo_follow(start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits) -> np.ndarray:
+    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start (2,)`` and chasing ``targets (B, n, 2)``.
+
+    Per axis and step the velocity aims at the target but never exceeds the servo speed, the speed from which the
+    head can still stop at the target (``√(2 a e)``), or the change allowed by the acceleration limit.
+    """
+    b, n, _ = targets.shape
+    pos = np.broadcast_to(np.asarray(start, dtype=float), (b, 2)).copy()
+    vel = np.zeros((b, 2))
+    out = np.empty((b, n + 1, 2))
+    out[:, 0] = pos
+    dv = limits.accel * dt
+    for j in range(n):
+        err = targets[:, j] - pos
+        want = np.sign(err) * np.minimum.reduce(
+            [np.full_like(err, limits.speed), np.sqrt(2.0 * limits.accel * np.abs(err)), np.abs(err) / dt]
+        )
+        vel = vel + np.clip(want - vel, -dv, dv)
+        pos = pos + vel * dt
+        out[:, j + 1] = pos
+    return out
+
+
+def aim_points(
+    tcp: np.ndarray, sce_x: np.ndarray, sce_v: np.ndarray, potential_x: np.ndarray, horizon: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Aim points of the action set and their kind (0 ``a_traj``, 1 ``a_obs``, 2 ``a_safe``).
+
+    ``a_traj``: TCP now, at mid-horizon and at the end; ``a_obs``: each known SCE now and predicted at mid-horizon;
+    ``a_safe``: each potential SCE's position.
+    """
+    n = len(tcp) - 1
+    traj = tcp[[0, n // 2, n]]
+    obs = np.concatenate([sce_x, sce_x + 0.5 * horizon * sce_v]) if len(sce_x) else np.zeros((0, 3))
+    points = np.concatenate([traj, obs, potential_x])
+    kind = np.concatenate([np.zeros(len(traj)), np.ones(len(obs)), np.full(len(potential_x), 2)]).astype(int)
+    return points, kind
+
+
+def distinct_aims(rig: RigGeometry, points: np.ndarray, max_aims: int, min_angle: float) -> np.ndarray:
+    """Vision states aiming at ``points`` in priority order, dropping any within ``min_angle`` of an earlier one,
+    at most ``max_aims``."""
+    aims = rig.aim(points) if len(points) else np.zeros((0, 2))
+    dirs = rig.direction(aims)
+    close = dirs @ dirs.T >= np.cos(min_angle)
+    keep: list[int] = []
+    for i in range(len(aims)):
+        if len(keep) == max_aims:
+            break
+        if not close[i, keep].any():
+            keep.append(i)
+    return aims[keep]
+
+
+def candidate_targets(
+    rig: RigGeometry,
+    current: np.ndarray,
+    points: np.ndarray,
+    tracks: np.ndarray,
+    n: int,
+    max_aims: int = 24,
+    max_pairs: int = 12,
+    min_angle: float = np.deg2rad(6.0),
+) -> np.ndarray:
+    """Per-step target states ``(B, n, 2)`` for one rig: hold, go-and-dwell to each distinct aim point (in priority
+    order, :func:`distinct_aims`), A-then-B over the first aim pairs (half the horizon each), and tracking of each
+    moving point (``tracks``: ``(T, n, 3)`` positions at steps 1..n)."""
+    aims = distinct_aims(rig, points, max_aims, min_angle)
+    families = [np.broadcast_to(current, (1, n, 2)), np.broadcast_to(aims[:, None, :], (len(aims), n, 2))]
+    if len(aims) > 1:
+        ia, ib = np.triu_indices(len(aims), k=1)
+        ia, ib = ia[:max_pairs], ib[:max_pairs]
+        half = n // 2
+        pair = np.empty((len(ia), n, 2))
+        pair[:, :half] = aims[ia, None, :]
+        pair[:, half:] = aims[ib, None, :]
+        families.append(pair)
+    if len(tracks):
+        families.append(rig.aim(tracks))
+    return np.concatenate(families)

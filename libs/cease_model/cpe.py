@@ -1,0 +1,70 @@
+"""Collision probability estimate (paper §IV-D, eq. PoE) and its combination over SCEs (DESIGN.md §8.2, §8.4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import capsule_clearance, unit
+
+_V_EPS = 1e-9
+
+
+def collision_criterion(x: np.ndarray, radius: np.ndarray, caps: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """``l(s_e, q)``: 1 where an SCE envelope (sphere of ``radius`` at ``x``) touches an arm capsule at ``q``.
+
+    ``x``: ``(..., 3)``, ``radius``: ``(...)``, ``caps``: ``(..., C, 7)`` broadcast against ``x[..., None, :]``.
+    """
+    return capsule_clearance(x, caps) < np.asarray(radius) + margin
+
+
+def worst_case_position(x: np.ndarray, v: np.ndarray, t: np.ndarray, a_max: float) -> np.ndarray:
+    """DESIGN.md §8.2 (replacing the paper's ``v′``): the position after accelerating at ``a_max`` along the
+    velocity from the start of planning, ``x + v t + ½ a_max t² v̂``. Equals ``x + v t`` when ``a_max = 0``."""
+    t = np.asarray(t)[..., None]
+    return x + v * t + 0.5 * a_max * t**2 * unit(v)
+
+
+def worst_case_criterion(
+    x: np.ndarray,
+    v: np.ndarray,
+    t: np.ndarray,
+    a_max: float,
+    radius: np.ndarray,
+    caps: np.ndarray,
+    margin: float = 0.0,
+) -> np.ndarray:
+    """``l(v′)``: the collision criterion at the worst-case position (:func:`worst_case_position`).
+
+    For an SCE at rest the worst direction is straight at the arm: the clearance shrinks by ``½ a_max t²``.
+    ``x``, ``v`` are the state at the start of planning; ``t`` the time since then.
+    """
+    moving = np.linalg.norm(v, axis=-1) > _V_EPS
+    clearance_moving = capsule_clearance(worst_case_position(x, v, t, a_max), caps)
+    clearance_rest = capsule_clearance(x + v * np.asarray(t)[..., None], caps) - 0.5 * a_max * np.asarray(t) ** 2
+    clearance = np.where(moving, clearance_moving, clearance_rest)
+    return clearance < np.asarray(radius) + margin
+
+
+def poe(l_nominal: np.ndarray, l_worst: np.ndarray, observed: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Paper eq. (PoE), the CPE of one SCE over one interval:
+
+    ``p̂ = (1 − l(v)) l(v′) (O − 1)(u − 1) + l(v) (1 − O u)``.
+    Nominal collision: 1 unobserved, ``1 − u`` observed. Only the worst case collides: ``1 − u`` unobserved, 0
+    observed. No collision either way: 0. (The paper's prose says ``1 − u`` for the worst case regardless of O; the
+    equation, implemented here, gives 0 when observed.)
+    """
+    l_n = np.asarray(l_nominal, dtype=float)
+    l_w = np.asarray(l_worst, dtype=float)
+    o = np.asarray(observed, dtype=float)
+    u = np.asarray(u, dtype=float)
+    return (1.0 - l_n) * l_w * (o - 1.0) * (u - 1.0) + l_n * (1.0 - o * u)
+
+
+def combine_cpe(p: np.ndarray, axis: int = -1) -> np.ndarray:
+    """DESIGN.md §8.4: independent SCEs, ``1 − p̂_c = Π_k (1 − p̂_ck)`` over ``axis``."""
+    return 1.0 - np.prod(1.0 - np.asarray(p), axis=axis)
+
+
+def log_survival(p: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """``ln(1 − p̂)`` with ``p̂`` clipped below ``1 − ε`` (DESIGN.md §8.4), so a certain collision costs ``ln ε``."""
+    return np.log1p(-np.clip(p, 0.0, 1.0 - eps))
