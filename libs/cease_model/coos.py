@@ -121,11 +121,13 @@ class Coos:
             for g, sr in zip(self.grids, inp.safe_regions, strict=True)
         ]
         sces = SCEs.concat(inp.sces, *pots)
-        t = p.dt * np.arange(1, p.steps + 1)
-        x = sces.x[None] + t[:, None, None] * sces.v[None]
-        caps = inp.arm_caps[1:, None]
-        l_nom = collision_criterion(x, sces.radius, caps, p.margin)
-        l_worst = worst_case_criterion(sces.x[None], sces.v[None], t[:, None], p.a_max, sces.radius, caps, p.margin)
+        t = p.dt * np.arange(p.steps + 1)
+        path = sces.x[None] + t[:, None, None] * sces.v[None]
+        x, caps = path[1:], inp.arm_caps[1:, None]
+        l_nom = collision_criterion(x, sces.radius, caps, p.margin, x_prev=path[:-1])
+        l_worst = worst_case_criterion(
+            sces.x[None], sces.v[None], t[1:, None], p.a_max, sces.radius, caps, p.margin, t_prev=t[:-1, None]
+        )
         occluded = np.stack([ray_occluded(np.broadcast_to(rig.position, x.shape), x, caps) for rig in self.rigs])
         lam_x = np.linalg.eigvalsh(sces.cov[:, COV_X])[:, -1]
         lam_v = np.linalg.eigvalsh(sces.cov[:, COV_V])[:, -1]

@@ -9,12 +9,20 @@ from .geometry import capsule_clearance, unit
 _V_EPS = 1e-9
 
 
-def collision_criterion(x: np.ndarray, radius: np.ndarray, caps: np.ndarray, margin: float = 0.0) -> np.ndarray:
+def collision_criterion(
+    x: np.ndarray, radius: np.ndarray, caps: np.ndarray, margin: float = 0.0, x_prev: np.ndarray | None = None
+) -> np.ndarray:
     """``l(s_e, q)``: 1 where an SCE envelope (sphere of ``radius`` at ``x``) touches an arm capsule at ``q``.
 
-    ``x``: ``(..., 3)``, ``radius``: ``(...)``, ``caps``: ``(..., C, 7)`` broadcast against ``x[..., None, :]``.
+    With ``x_prev`` the envelope is swept from ``x_prev`` to ``x`` (the interval ``[t_{i−1}, t_i]``), so an SCE that
+    passes through a link between two samples still counts. ``x``: ``(..., 3)``, ``radius``: ``(...)``,
+    ``caps``: ``(..., C, 7)`` broadcast against ``x[..., None, :]``.
     """
-    return capsule_clearance(x, caps) < np.asarray(radius) + margin
+    if x_prev is None:
+        clearance = capsule_clearance(x, caps)
+    else:
+        clearance = capsule_clearance(x_prev, caps, points_to=x)
+    return clearance < np.asarray(radius) + margin
 
 
 def worst_case_position(x: np.ndarray, v: np.ndarray, t: np.ndarray, a_max: float) -> np.ndarray:
@@ -32,17 +40,20 @@ def worst_case_criterion(
     radius: np.ndarray,
     caps: np.ndarray,
     margin: float = 0.0,
+    t_prev: np.ndarray | None = None,
 ) -> np.ndarray:
-    """``l(v′)``: the collision criterion at the worst-case position (:func:`worst_case_position`).
+    """``l(v′)``: the collision criterion along the worst-case path (:func:`worst_case_position`), swept over
+    ``[t_prev, t]`` when ``t_prev`` is given.
 
     For an SCE at rest the worst direction is straight at the arm: the clearance shrinks by ``½ a_max t²``.
     ``x``, ``v`` are the state at the start of planning; ``t`` the time since then.
     """
+    t = np.asarray(t)
     moving = np.linalg.norm(v, axis=-1) > _V_EPS
-    clearance_moving = capsule_clearance(worst_case_position(x, v, t, a_max), caps)
-    clearance_rest = capsule_clearance(x + v * np.asarray(t)[..., None], caps) - 0.5 * a_max * np.asarray(t) ** 2
-    clearance = np.where(moving, clearance_moving, clearance_rest)
-    return clearance < np.asarray(radius) + margin
+    prev = None if t_prev is None else worst_case_position(x, v, t_prev, a_max)
+    hit_moving = collision_criterion(worst_case_position(x, v, t, a_max), radius, caps, margin, prev)
+    clearance_rest = capsule_clearance(x + v * t[..., None], caps) - 0.5 * a_max * t**2
+    return np.where(moving, hit_moving, clearance_rest < np.asarray(radius) + margin)
 
 
 def poe(l_nominal: np.ndarray, l_worst: np.ndarray, observed: np.ndarray, u: np.ndarray) -> np.ndarray:

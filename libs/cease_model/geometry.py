@@ -79,14 +79,18 @@ def segment_segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1:
     return np.linalg.norm(diff, axis=-1)
 
 
-def capsule_clearance(points: np.ndarray, caps: np.ndarray) -> np.ndarray:
-    """Signed clearance from points to a set of capsules, minimised over capsules.
+def capsule_clearance(points: np.ndarray, caps: np.ndarray, points_to: np.ndarray | None = None) -> np.ndarray:
+    """Signed clearance from points (or, with ``points_to``, the segments ``points → points_to``) to a set of
+    capsules, minimised over capsules.
 
     ``points``: ``(..., 3)``; ``caps``: ``(..., C, 7)`` rows ``(a_xyz, b_xyz, radius)`` broadcast against
     ``points[..., None, :]``. Returns ``(...)``: distance to the nearest capsule surface (negative inside).
     """
-    dist, _ = point_segment_distance(points[..., None, :], caps[..., 0:3], caps[..., 3:6])
-    return np.min(dist - caps[..., 6], axis=-1)
+    if points_to is None:
+        dist, _ = point_segment_distance(points[..., None, :], caps[..., 0:3], caps[..., 3:6])
+    else:
+        dist = segment_segment_distance(points[..., None, :], points_to[..., None, :], caps[..., 0:3], caps[..., 3:6])
+    return np.min(dist - caps[..., 6], axis=-1, initial=np.inf)
 
 
 def ray_capsule_distance(origins: np.ndarray, dirs: np.ndarray, caps: np.ndarray) -> np.ndarray:
@@ -118,4 +122,4 @@ def ray_capsule_distance(origins: np.ndarray, dirs: np.ndarray, caps: np.ndarray
             hq = bq * bq - (np.sum(oc * oc, -1) - r * r)
             t_end = -bq - np.sqrt(hq)
             hits = np.minimum(hits, np.where((hq >= 0) & (t_end >= 0), t_end, np.inf))
-    return np.min(hits, axis=-1)
+    return np.min(hits, axis=-1, initial=np.inf)

@@ -1,0 +1,25 @@
+"""Shared fixtures: the arm model and the default COOS planner are built once per test session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cease_model.arm import ArmModel, load_jaka_zu7
+from cease_model.cell import default_coos
+from cease_model.coos import Coos
+
+
+@pytest.fixture(scope="session")
+def arm() -> ArmModel:
+    return load_jaka_zu7()
+
+
+@pytest.fixture(scope="session")
+def coos() -> Coos:
+    return default_coos()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)
