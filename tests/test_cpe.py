@@ -14,7 +14,7 @@ CAPS = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.05]])  # a vertical link at th
 
 
 @pytest.mark.parametrize(
-    ("l", "l_worst", "observed", "expected"),
+    ("l_nominal", "l_worst", "observed", "expected"),
     [
         (1, 1, 0, 1.0),  # collides, not observed: certain
         (1, 0, 0, 1.0),
@@ -26,8 +26,8 @@ CAPS = np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.05]])  # a vertical link at th
         (0, 0, 1, 0.0),
     ],
 )
-def test_poe_truth_table(l, l_worst, observed, expected):
-    assert poe(l, l_worst, observed, 0.7) == pytest.approx(expected)
+def test_poe_truth_table(l_nominal, l_worst, observed, expected):
+    assert poe(l_nominal, l_worst, observed, 0.7) == pytest.approx(expected)
 
 
 def test_collision_criterion_uses_both_radii_and_margin():

@@ -7,6 +7,7 @@ import json
 import time
 
 import numpy as np
+
 from cease_model.bench_scene import coos_bench_input
 from cease_model.cell import default_coos
 

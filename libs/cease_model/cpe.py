@@ -15,14 +15,15 @@ def collision_criterion(
     """``l(s_e, q)``: 1 where an SCE envelope (sphere of ``radius`` at ``x``) touches an arm capsule at ``q``.
 
     With ``x_prev`` the envelope is swept from ``x_prev`` to ``x`` (the interval ``[t_{i−1}, t_i]``), so an SCE that
-    passes through a link between two samples still counts. ``x``: ``(..., 3)``, ``radius``: ``(...)``,
-    ``caps``: ``(..., C, 7)`` broadcast against ``x[..., None, :]``.
+    passes through a link between two samples still counts; the sweep is bounded by the sphere at the midpoint
+    grown by half the displacement (conservative, and as cheap as a point test). ``x``: ``(..., 3)``,
+    ``radius``: ``(...)``, ``caps``: ``(..., C, 7)`` broadcast against ``x[..., None, :]``.
     """
-    if x_prev is None:
-        clearance = capsule_clearance(x, caps)
-    else:
-        clearance = capsule_clearance(x_prev, caps, points_to=x)
-    return clearance < np.asarray(radius) + margin
+    radius = np.asarray(radius)
+    if x_prev is not None:
+        radius = radius + 0.5 * np.linalg.norm(x - x_prev, axis=-1)
+        x = 0.5 * (x + x_prev)
+    return capsule_clearance(x, caps) < radius + margin
 
 
 def worst_case_position(x: np.ndarray, v: np.ndarray, t: np.ndarray, a_max: float) -> np.ndarray:

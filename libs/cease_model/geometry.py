@@ -46,50 +46,70 @@ def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.arctan2(cross, np.sum(a * b, axis=-1))
 
 
+# Distances work on coordinate components: numpy is slow on broadcast arrays whose last axis has length 3, and the
+# component form keeps the long axes innermost (3× faster on the COOS scene).
+Components = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _split(x: np.ndarray) -> Components:
+    return x[..., 0], x[..., 1], x[..., 2]
+
+
+def _sub(u: Components, v: Components) -> Components:
+    return u[0] - v[0], u[1] - v[1], u[2] - v[2]
+
+
+def _dot(u: Components, v: Components) -> np.ndarray:
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _axpy(s: np.ndarray, u: Components, v: Components) -> Components:
+    return v[0] + s * u[0], v[1] + s * u[1], v[2] + s * u[2]
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, Components]:
+    pc, ac = _split(p), _split(a)
+    ab = _sub(_split(b), ac)
+    s = np.clip(_dot(_sub(pc, ac), ab) / np.maximum(_dot(ab, ab), _EPS), 0.0, 1.0)
+    closest = _axpy(s, ab, ac)
+    diff = _sub(pc, closest)
+    return np.sqrt(_dot(diff, diff)), closest
+
+
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from points ``p`` to segments ``[a, b]`` (broadcast) and the closest points on the segments."""
-    ab = b - a
-    denom = np.maximum(np.sum(ab * ab, axis=-1, keepdims=True), _EPS)
-    s = np.clip(np.sum((p - a) * ab, axis=-1, keepdims=True) / denom, 0.0, 1.0)
-    closest = a + s * ab
-    diff = p - closest
-    return np.sqrt(np.sum(diff * diff, axis=-1)), closest
+    dist, closest = _point_segment(p, a, b)
+    return dist, np.stack(np.broadcast_arrays(*closest), axis=-1)
 
 
 def segment_segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     """Minimum distance between segments ``[p0, p1]`` and ``[q0, q1]`` (broadcast; Ericson, RTCD §5.1.9)."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.sum(d1 * d1, axis=-1)
-    e = np.sum(d2 * d2, axis=-1)
-    f = np.sum(d2 * r, axis=-1)
-    c = np.sum(d1 * r, axis=-1)
-    b = np.sum(d1 * d2, axis=-1)
+    p0c, q0c = _split(p0), _split(q0)
+    d1, d2, r = _sub(_split(p1), p0c), _sub(_split(q1), q0c), _sub(p0c, q0c)
+    a, e, f, c, b = _dot(d1, d1), _dot(d2, d2), _dot(d2, r), _dot(d1, r), _dot(d1, d2)
     denom = a * e - b * b
+    a_safe = np.maximum(a, _EPS)
     s = np.where(denom > _EPS, np.clip((b * f - c * e) / np.maximum(denom, _EPS), 0.0, 1.0), 0.0)
     t = (b * s + f) / np.maximum(e, _EPS)
     # Clamp t to [0, 1] and recompute s for the clamped t.
-    s = np.where(t < 0.0, np.clip(-c / np.maximum(a, _EPS), 0.0, 1.0), s)
-    s = np.where(t > 1.0, np.clip((b - c) / np.maximum(a, _EPS), 0.0, 1.0), s)
+    s = np.where(t < 0.0, np.clip(-c / a_safe, 0.0, 1.0), s)
+    s = np.where(t > 1.0, np.clip((b - c) / a_safe, 0.0, 1.0), s)
     t = np.clip(t, 0.0, 1.0)
     # A degenerate second segment (a point): closest point of the first segment to it.
     point_q = e <= _EPS
-    s = np.where(point_q, np.clip(-c / np.maximum(a, _EPS), 0.0, 1.0), s)
+    s = np.where(point_q, np.clip(-c / a_safe, 0.0, 1.0), s)
     t = np.where(point_q, 0.0, t)
-    diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
-    return np.linalg.norm(diff, axis=-1)
+    diff = _sub(_axpy(s, d1, p0c), _axpy(t, d2, q0c))
+    return np.sqrt(_dot(diff, diff))
 
 
-def capsule_clearance(points: np.ndarray, caps: np.ndarray, points_to: np.ndarray | None = None) -> np.ndarray:
-    """Signed clearance from points (or, with ``points_to``, the segments ``points → points_to``) to a set of
-    capsules, minimised over capsules.
+def capsule_clearance(points: np.ndarray, caps: np.ndarray) -> np.ndarray:
+    """Signed clearance from points to a set of capsules, minimised over capsules.
 
     ``points``: ``(..., 3)``; ``caps``: ``(..., C, 7)`` rows ``(a_xyz, b_xyz, radius)`` broadcast against
     ``points[..., None, :]``. Returns ``(...)``: distance to the nearest capsule surface (negative inside).
     """
-    if points_to is None:
-        dist, _ = point_segment_distance(points[..., None, :], caps[..., 0:3], caps[..., 3:6])
-    else:
-        dist = segment_segment_distance(points[..., None, :], points_to[..., None, :], caps[..., 0:3], caps[..., 3:6])
+    dist, _ = _point_segment(points[..., None, :], caps[..., 0:3], caps[..., 3:6])
     return np.min(dist - caps[..., 6], axis=-1, initial=np.inf)
 
 

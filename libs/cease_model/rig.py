@@ -79,8 +79,11 @@ class RigGeometry:
         return rot, self.position + rot @ self.camera_offset
 
     def direction(self, states: np.ndarray) -> np.ndarray:
-        """Unit optical-axis direction in the world frame, ``(..., 3)``."""
-        return self.camera_rotation(states)[..., :, 0]
+        """Unit optical-axis direction in the world frame, ``(..., 3)``: the first column of :meth:`camera_rotation`,
+        ``(cos θ2 cos ψ, cos θ2 sin ψ, −sin θ2)`` with ``ψ = yaw + θ1``."""
+        states = np.asarray(states, dtype=float)
+        psi, tilt = self.yaw + states[..., 0], states[..., 1]
+        return np.stack([np.cos(tilt) * np.cos(psi), np.cos(tilt) * np.sin(psi), -np.sin(tilt)], axis=-1)
 
     def aim(self, points: np.ndarray) -> np.ndarray:
         """Vision states ``(..., 2)`` aiming the optical axis from the pivot at world ``points``, clipped to limits."""

@@ -151,7 +151,7 @@ class PotentialParams:
     v_max: float = 2.0
     radius: float = 0.1
     sigma: float = 0.5
-    max_count: int = 48
+    max_count: int = 32
     voxel: float = 0.1
 
 

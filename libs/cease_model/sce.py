@@ -54,8 +54,11 @@ class SCEs:
 
     @staticmethod
     def concat(*batches: SCEs) -> SCEs:
-        fields = ("x", "o", "v", "w", "cov", "u", "radius", "potential")
-        return SCEs(*(np.concatenate([getattr(b, f) for b in batches]) for f in fields))
+        """One batch from several; they were validated when built, so this does not validate again."""
+        out = object.__new__(SCEs)
+        for name in ("x", "o", "v", "w", "cov", "u", "radius", "potential"):
+            object.__setattr__(out, name, np.concatenate([getattr(b, name) for b in batches]))
+        return out
 
 
 def isotropic_cov(sigmas: np.ndarray) -> np.ndarray:
