@@ -28,25 +28,38 @@ class ServoLimits:
         check_positive("servo.accel", self.accel)
 
 
-def servo_follow(start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits) -> np.ndarray:
-    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start (2,)`` and chasing ``targets (B, n, 2)``.
+def servo_follow(
+    start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
+    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start (2,)`` and chasing ``targets (B, n, 2)``
+    (clipped to the servo range ``[lower, upper]``).
 
     Per axis and step the velocity aims at the target but never exceeds the servo speed, the speed from which the
-    head can still stop at the target (``√(2 a e)``), or the change allowed by the acceleration limit.
+    head can still stop at the target (or before a range limit) decelerating at ``a``, or the change allowed by the
+    acceleration limit; so every trajectory is feasible and stays within the range.
     """
     b, n, _ = targets.shape
+    targets = np.clip(targets, lower, upper)
     pos = np.broadcast_to(np.asarray(start, dtype=float), (b, 2)).copy()
     vel = np.zeros((b, 2))
     out = np.empty((b, n + 1, 2))
     out[:, 0] = pos
     dv = limits.accel * dt
+
+    def brake(dist: np.ndarray) -> np.ndarray:
+        # Fastest speed from which steps of −a·dt stop within ``dist``: with m whole braking steps the head covers
+        # dt·((m + 1) v − a dt m (m + 1) / 2); m from the continuous solution v²/2a + v dt/2 = dist.
+        d = np.maximum(dist, 0.0)
+        m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
+        return np.minimum((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
+
     for j in range(n):
         err = targets[:, j] - pos
-        want = np.sign(err) * np.minimum.reduce(
-            [np.full_like(err, limits.speed), np.sqrt(2.0 * limits.accel * np.abs(err)), np.abs(err) / dt]
-        )
+        want = np.sign(err) * np.minimum(brake(np.abs(err)), limits.speed)
+        # never faster toward a range limit than the head can stop before it
+        want = np.clip(want, -brake(pos - lower), brake(upper - pos))
         vel = vel + np.clip(want - vel, -dv, dv)
-        pos = pos + vel * dt
+        pos = np.clip(pos + vel * dt, lower, upper)
         out[:, j + 1] = pos
     return out
 
@@ -89,7 +102,7 @@ def candidate_targets(
     tracks: np.ndarray,
     n: int,
     max_aims: int = 24,
-    max_pairs: int = 12,
+    max_pairs: int = 16,
     min_angle: float = np.deg2rad(6.0),
 ) -> np.ndarray:
     """Per-step target states ``(B, n, 2)`` for one rig: hold, go-and-dwell to each distinct aim point (in priority

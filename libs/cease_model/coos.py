@@ -148,7 +148,7 @@ class Coos:
         out = []
         for r, rig in enumerate(self.rigs):
             targets = candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps)
-            out.append(rig.clip(servo_follow(inp.vision_states[r], targets, p.dt, p.servo)))
+            out.append(servo_follow(inp.vision_states[r], targets, p.dt, p.servo, rig.lower, rig.upper))
         return out
 
     def visibility(self, r: int, trajs: np.ndarray, scene: Scene) -> np.ndarray:

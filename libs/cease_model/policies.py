@@ -68,7 +68,7 @@ class TcpPolicy:
         p = self.coos.params
         states = np.stack(
             [
-                rig.clip(servo_follow(inp.vision_states[r], rig.aim(inp.tcp[1:])[None], p.dt, p.servo))[0]
+                servo_follow(inp.vision_states[r], rig.aim(inp.tcp[1:])[None], p.dt, p.servo, rig.lower, rig.upper)[0]
                 for r, rig in enumerate(self.coos.rigs)
             ]
         )
