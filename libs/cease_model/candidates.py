@@ -31,15 +31,16 @@ class ServoLimits:
 def servo_follow(
     start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits, lower: np.ndarray, upper: np.ndarray
 ) -> np.ndarray:
-    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start (2,)`` and chasing ``targets (B, n, 2)``
-    (clipped to the servo range ``[lower, upper]``).
+    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start`` and chasing ``targets (B, n, 2)``
+    (clipped to the servo range ``[lower, upper]``); ``start``, ``lower``, ``upper``: ``(2,)`` or one per row.
 
     Per axis and step the velocity aims at the target but never exceeds the servo speed, the speed from which the
     head can still stop at the target (or before a range limit) decelerating at ``a``, or the change allowed by the
     acceleration limit; so every trajectory is feasible and stays within the range.
     """
     b, n, _ = targets.shape
-    targets = np.clip(targets, lower, upper)
+    lower, upper = np.broadcast_to(lower, (b, 2)), np.broadcast_to(upper, (b, 2))
+    targets = np.clip(targets, lower[:, None], upper[:, None])
     pos = np.broadcast_to(np.asarray(start, dtype=float), (b, 2)).copy()
     vel = np.zeros((b, 2))
     out = np.empty((b, n + 1, 2))

@@ -145,11 +145,14 @@ class Coos:
         pot_x = scene.sces.x[scene.sces.potential]
         points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon)
         tracks = np.concatenate([inp.tcp[None, 1:], np.swapaxes(scene.x[:, known], 0, 1)])
-        out = []
-        for r, rig in enumerate(self.rigs):
-            targets = candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps)
-            out.append(servo_follow(inp.vision_states[r], targets, p.dt, p.servo, rig.lower, rig.upper))
-        return out
+        targets = [
+            candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps) for r, rig in enumerate(self.rigs)
+        ]
+        rows = np.repeat(np.arange(len(self.rigs)), [len(t) for t in targets])  # all rigs in one batch
+        lower = np.stack([rig.lower for rig in self.rigs])[rows]
+        upper = np.stack([rig.upper for rig in self.rigs])[rows]
+        trajs = servo_follow(inp.vision_states[rows], np.concatenate(targets), p.dt, p.servo, lower, upper)
+        return np.split(trajs, np.cumsum([len(t) for t in targets])[:-1])
 
     def visibility(self, r: int, trajs: np.ndarray, scene: Scene) -> np.ndarray:
         """``V[c, j, k]``: rig ``r`` on candidate ``c`` sees SCE ``k`` at step ``j + 1`` (frustum, not occluded)."""
