@@ -1,0 +1,29 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cease_cli.main import main
+
+
+def test_bench_coos_prints_json_figures():
+    out = subprocess.run(
+        [sys.executable, "-m", "cease_cli.main", "bench", "coos", "--json", "--cycles", "5", "--warmup", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    figures = json.loads(out.stdout)
+    assert set(figures) >= {"median_ms", "p99_ms", "candidates", "cycles"}
+    assert figures["cycles"] == 5
+    assert figures["candidates"] >= 60  # at least 30 per rig
+    assert 0 < figures["median_ms"] <= figures["p99_ms"]
+
+
+def test_bad_arguments_get_a_clear_error(capsys):
+    assert main(["bench", "coos", "--cycles", "0"]) == 2
+    assert "--cycles" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["bench", "nothing"])
