@@ -1,0 +1,60 @@
+"""Pinhole depth camera: intrinsics from the field of view, pixel rays, projection (body frame x fwd, y left, z up)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .checks import check_positive
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """``width × height`` pixels over ``fov_h × fov_v`` (radians); row 0 is the top, column 0 the left."""
+
+    width: int = 160
+    height: int = 120
+    fov_h: float = np.deg2rad(72.0)
+    fov_v: float = np.deg2rad(58.0)
+    rays: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.width < 8 or self.height < 8:
+            raise ValueError(f"camera: at least 8×8 pixels, got {self.width}×{self.height}")
+        check_positive("camera.fov_h", self.fov_h)
+        check_positive("camera.fov_v", self.fov_v)
+        u = np.arange(self.width) + 0.5
+        v = np.arange(self.height) + 0.5
+        uu, vv = np.meshgrid(u, v)
+        # body frame: x forward, y left (column grows right → −y), z up (row grows down → −z)
+        rays = np.stack([np.ones_like(uu), -(uu - self.cx) / self.fx, -(vv - self.cy) / self.fy], axis=-1)
+        object.__setattr__(self, "rays", rays)
+
+    @property
+    def fx(self) -> float:
+        return 0.5 * self.width / np.tan(self.fov_h / 2)
+
+    @property
+    def fy(self) -> float:
+        return 0.5 * self.height / np.tan(self.fov_v / 2)
+
+    @property
+    def cx(self) -> float:
+        return 0.5 * self.width
+
+    @property
+    def cy(self) -> float:
+        return 0.5 * self.height
+
+    def project(self, p_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixel column, row (floats) and depth ``x`` of body-frame points ``(..., 3)``."""
+        x = p_cam[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self.cx - self.fx * p_cam[..., 1] / x
+            v = self.cy - self.fy * p_cam[..., 2] / x
+        return u, v, x
+
+    def depth_noise_sigma(self, z: np.ndarray, baseline: float = 0.050, subpixel: float = 0.08) -> np.ndarray:
+        """D435-like depth noise ``σ_z = z² · subpixel / (f_px · baseline)`` (DESIGN.md §9)."""
+        return np.asarray(z) ** 2 * subpixel / (self.fx * baseline)

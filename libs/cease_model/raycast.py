@@ -1,0 +1,161 @@
+"""Depth rendering by ray casting against capsules (spheres are capsules of zero length) and axis-aligned boxes.
+
+Compiled with numba: each shape is tested only against the pixels of its projected bounding box, so a frame costs
+in proportion to the pixels the shapes cover. Depth is along the optical axis (the body-frame x), as a depth
+camera reports it; 0 where no shape is hit within ``far``.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .camera import PinholeCamera
+
+
+@numba.njit(cache=True, fastmath=False)
+def _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r):
+    best = np.inf
+    bax, bay, baz = bx - ax, by - ay, bz - az
+    oax, oay, oaz = ox - ax, oy - ay, oz - az
+    baba = bax * bax + bay * bay + baz * baz
+    bard = bax * dx + bay * dy + baz * dz
+    baoa = bax * oax + bay * oay + baz * oaz
+    rdoa = dx * oax + dy * oay + dz * oaz
+    oaoa = oax * oax + oay * oay + oaz * oaz
+    k2 = baba - bard * bard
+    if k2 > 1e-12:
+        k1 = baba * rdoa - baoa * bard
+        k0 = baba * oaoa - baoa * baoa - r * r * baba
+        h = k1 * k1 - k2 * k0
+        if h >= 0.0:
+            t = (-k1 - np.sqrt(h)) / k2
+            y = baoa + t * bard
+            if 0.0 < y < baba and t >= 0.0:
+                best = t
+    for cx, cy, cz in ((ax, ay, az), (bx, by, bz)):
+        ocx, ocy, ocz = ox - cx, oy - cy, oz - cz
+        b = ocx * dx + ocy * dy + ocz * dz
+        c = ocx * ocx + ocy * ocy + ocz * ocz - r * r
+        h = b * b - c
+        if h >= 0.0:
+            t = -b - np.sqrt(h)
+            if 0.0 <= t < best:
+                best = t
+    return best
+
+
+@numba.njit(cache=True)
+def _box_t(ox, oy, oz, dx, dy, dz, lo, hi):
+    tmin, tmax = 0.0, np.inf
+    o = (ox, oy, oz)
+    d = (dx, dy, dz)
+    for k in range(3):
+        if abs(d[k]) < 1e-12:
+            if o[k] < lo[k] or o[k] > hi[k]:
+                return np.inf
+        else:
+            t1 = (lo[k] - o[k]) / d[k]
+            t2 = (hi[k] - o[k]) / d[k]
+            if t1 > t2:
+                t1, t2 = t2, t1
+            tmin = max(tmin, t1)
+            tmax = min(tmax, t2)
+            if tmin > tmax:
+                return np.inf
+    return tmin
+
+
+@numba.njit(cache=True)
+def _render(rays_w, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
+    h, w = depth.shape
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for i in range(h):
+        for j in range(w):
+            depth[i, j] = np.inf
+            labels[i, j] = 0
+    # boxes (few, large): every pixel
+    for n in range(boxes.shape[0]):
+        lo, hi = boxes[n, 0:3], boxes[n, 3:6]
+        for i in range(h):
+            for j in range(w):
+                t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], lo, hi)
+                if t < depth[i, j]:
+                    depth[i, j] = t
+                    labels[i, j] = box_labels[n]
+    # capsules: only the pixels of their projected bounding box
+    for n in range(caps.shape[0]):
+        ax, ay, az, bx, by, bz, r = caps[n, 0], caps[n, 1], caps[n, 2], caps[n, 3], caps[n, 4], caps[n, 5], caps[n, 6]
+        umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
+        behind = False
+        for px, py, pz in ((ax, ay, az), (bx, by, bz)):
+            # body-frame coordinates of the end point: rotᵀ (p − origin)
+            qx = rot[0, 0] * (px - ox) + rot[1, 0] * (py - oy) + rot[2, 0] * (pz - oz)
+            qy = rot[0, 1] * (px - ox) + rot[1, 1] * (py - oy) + rot[2, 1] * (pz - oz)
+            qz = rot[0, 2] * (px - ox) + rot[1, 2] * (py - oy) + rot[2, 2] * (pz - oz)
+            if qx - r <= 1e-3:
+                behind = True
+                break
+            su, sv = r * fx / (qx - r), r * fy / (qx - r)
+            u, v = cx - fx * qy / qx, cy - fy * qz / qx
+            umin, umax = min(umin, u - su - 1), max(umax, u + su + 1)
+            vmin, vmax = min(vmin, v - sv - 1), max(vmax, v + sv + 1)
+        if behind:  # an end point near or behind the camera plane: test every pixel
+            umin, umax, vmin, vmax = 0.0, w - 1.0, 0.0, h - 1.0
+        j0, j1 = max(0, int(umin)), min(w - 1, int(umax))
+        i0, i1 = max(0, int(vmin)), min(h - 1, int(vmax))
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                dx, dy, dz = rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2]
+                t = _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r)
+                if t < depth[i, j]:
+                    depth[i, j] = t
+                    labels[i, j] = cap_labels[n]
+    # distance along the unit ray → depth along the optical axis
+    for i in range(h):
+        for j in range(w):
+            depth[i, j] *= axial[i, j]
+            if depth[i, j] > far:
+                depth[i, j] = 0.0
+                labels[i, j] = 0
+
+
+def render_depth(
+    camera: PinholeCamera,
+    rotation: np.ndarray,
+    origin: np.ndarray,
+    capsules: np.ndarray,
+    capsule_labels: np.ndarray,
+    boxes: np.ndarray | None = None,
+    box_labels: np.ndarray | None = None,
+    far: float = 10.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Depth ``(H, W)`` float32 (0 = no return within ``far``) and label ``(H, W)`` uint16 images.
+
+    ``rotation``/``origin``: camera body frame in the world; ``capsules``: ``(C, 7)``; ``boxes``: ``(B, 6)`` rows
+    ``(min_xyz, max_xyz)``. Labels are those of the nearest shape hit, 0 for none.
+    """
+    norm = np.linalg.norm(camera.rays, axis=-1)
+    rays_w = np.ascontiguousarray((camera.rays / norm[..., None]) @ rotation.T)
+    depth = np.empty((camera.height, camera.width))
+    labels = np.empty((camera.height, camera.width), np.int64)
+    boxes = np.zeros((0, 6)) if boxes is None else np.ascontiguousarray(boxes, dtype=float)
+    box_labels = np.zeros(0, np.int64) if box_labels is None else np.asarray(box_labels, np.int64)
+    _render(
+        rays_w,
+        1.0 / norm,
+        np.ascontiguousarray(origin, dtype=float),
+        np.ascontiguousarray(rotation, dtype=float),
+        camera.fx,
+        camera.fy,
+        camera.cx,
+        camera.cy,
+        far,
+        np.ascontiguousarray(capsules, dtype=float).reshape(-1, 7),
+        np.asarray(capsule_labels, np.int64),
+        boxes,
+        box_labels,
+        depth,
+        labels,
+    )
+    return depth.astype(np.float32), labels.astype(np.uint16)

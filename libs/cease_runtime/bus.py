@@ -1,0 +1,170 @@
+"""The Bus interface services talk to, and the per-service Node that counts what it received and rejected.
+
+A service never touches a transport: it gets a :class:`Node` (its name, instance and parameters, bound to a bus) and
+declares subscriptions, publications and timers on it. Handlers run one at a time, in order, and never block.
+Keys: ``cease/<cell>/<service>/<instance>/<topic>`` (DESIGN.md §5).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Protocol
+
+from .codec import DecodeError, Envelope, decode, encode
+from .schemas import SchemaError, SchemaRegistry, default_registry
+
+log = logging.getLogger("cease.runtime")
+
+
+class QoS(Enum):
+    """Commands and stops: reliable, block, high priority. Sensor streams: best effort, drop, newest only."""
+
+    COMMAND = "command"
+    SENSOR = "sensor"
+
+
+def key(cell: str, service: str, instance: str, topic: str) -> str:
+    return f"cease/{cell}/{service}/{instance}/{topic}"
+
+
+def key_matches(pattern: str, concrete: str) -> bool:
+    """Zenoh-style key expression match: ``*`` is one chunk, ``**`` any number of chunks."""
+    pat, con = pattern.split("/"), concrete.split("/")
+
+    def match(i: int, j: int) -> bool:
+        if i == len(pat):
+            return j == len(con)
+        if pat[i] == "**":
+            return any(match(i + 1, k) for k in range(j, len(con) + 1))
+        return j < len(con) and (pat[i] == "*" or pat[i] == con[j]) and match(i + 1, j + 1)
+
+    return match(0, 0)
+
+
+@dataclass(frozen=True)
+class Message:
+    """A received, validated message: ``body`` with arrays as numpy."""
+
+    key: str
+    schema: str
+    seq: int
+    stamp_ns: int
+    src: str
+    body: dict[str, Any]
+
+
+Handler = Callable[[Message], None]
+
+
+class Transport(Protocol):
+    """What a transport offers a Node: raw bytes out and in, timers and a clock."""
+
+    def now_ns(self) -> int: ...
+
+    def put(self, key: str, payload: bytes, qos: QoS) -> None: ...
+
+    def listen(self, pattern: str, deliver: Callable[[str, bytes], None], qos: QoS) -> None: ...
+
+    def every(self, period_s: float, callback: Callable[[], None]) -> None: ...
+
+    def declare_alive(self, service: str, instance: str) -> None: ...
+
+
+@dataclass
+class NodeStatus:
+    """Counters a node reports (its status queryable answers with these)."""
+
+    received: int = 0
+    published: int = 0
+    rejected: Counter[str] = field(default_factory=Counter)
+    handler_s: float = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "received": self.received,
+            "published": self.published,
+            "rejected": dict(self.rejected),
+            "rejected_total": sum(self.rejected.values()),
+            "handler_ms": round(self.handler_s * 1e3, 3),
+        }
+
+
+class Node:
+    """One service instance on a transport: publish, subscribe (validated), timers, clock, counters."""
+
+    def __init__(
+        self,
+        transport: Transport,
+        cell: str,
+        service: str,
+        instance: str,
+        registry: SchemaRegistry | None = None,
+    ) -> None:
+        self.transport, self.cell, self.service, self.instance = transport, cell, service, instance
+        self.registry = registry or default_registry()
+        self.status = NodeStatus()
+        self._seq = 0
+        self.src = f"{service}/{instance}"
+        transport.declare_alive(service, instance)
+
+    def now_ns(self) -> int:
+        return self.transport.now_ns()
+
+    def now(self) -> float:
+        return self.transport.now_ns() * 1e-9
+
+    def key(self, topic: str, service: str | None = None, instance: str | None = None) -> str:
+        return key(self.cell, service or self.service, instance or self.instance, topic)
+
+    def publish(self, topic: str, schema: str, body: dict[str, Any], qos: QoS = QoS.SENSOR) -> None:
+        """Publish ``body`` on this node's ``topic``. It is checked against ``schema`` as a receiver would check it,
+        so a service never sends what receivers must reject (raises :class:`SchemaError`)."""
+        payload = encode(Envelope(schema, self._seq + 1, self.now_ns(), self.src, body))
+        self.registry.check(schema, decode(payload).body)
+        self._seq += 1
+        self.transport.put(self.key(topic), payload, qos)
+        self.status.published += 1
+
+    def subscribe(
+        self, service: str, instance: str, topic: str, schema: str, handler: Handler, qos: QoS = QoS.SENSOR
+    ) -> None:
+        """Call ``handler`` with each valid message on ``cease/<cell>/<service>/<instance>/<topic>`` (wildcards ok);
+        invalid ones are counted by reason and logged with the key, never passed on."""
+        pattern = key(self.cell, service, instance, topic)
+
+        def deliver(concrete: str, payload: bytes) -> None:
+            self.status.received += 1
+            try:
+                env = decode(payload)
+                if env.schema != schema:
+                    raise SchemaError("envelope.schema", f"expected {schema!r}, got {env.schema!r}")
+                body = self.registry.check(schema, env.body)
+            except (DecodeError, SchemaError) as exc:
+                self.reject(concrete, str(exc))
+                return
+            self.run(handler, Message(concrete, env.schema, env.seq, env.stamp_ns, env.src, body), concrete)
+
+        self.transport.listen(pattern, deliver, qos)
+
+    def timer(self, period_s: float, callback: Callable[[], None]) -> None:
+        self.transport.every(period_s, lambda: self.run(callback, None, f"timer {period_s:g}s"))
+
+    def run(self, handler: Callable[..., None], msg: Message | None, what: str) -> None:
+        """Run one handler; a ValueError (bad content the schema cannot see) is a rejection, not a crash."""
+        t0 = time.perf_counter()
+        try:
+            handler(msg) if msg is not None else handler()
+        except ValueError as exc:
+            self.reject(what, f"handler: {exc}")
+        finally:
+            self.status.handler_s += time.perf_counter() - t0
+
+    def reject(self, where: str, reason: str) -> None:
+        field_name = reason.split(":", 1)[0]
+        self.status.rejected[field_name] += 1
+        log.warning("%s rejected message on %s: %s", self.src, where, reason)

@@ -1,0 +1,71 @@
+"""The in-process, lockstep transport: a discrete-event loop on a simulated clock, deterministic for a seed.
+
+Every service of a run lives in one process; a put is delivered to each matching listener at the same simulated
+instant, after every event already due (FIFO among equal times), through the real codec and schema check.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+from itertools import count
+
+from .bus import QoS, key_matches
+
+
+class LockstepTransport:
+    """Discrete-event scheduler with a nanosecond clock; run with :meth:`run_until`."""
+
+    def __init__(self) -> None:
+        self._now = 0
+        self._queue: list[tuple[int, int, Callable[[], None]]] = []
+        self._order = count()
+        self._listeners: list[tuple[str, Callable[[str, bytes], None]]] = []
+        self._match_cache: dict[str, list[Callable[[str, bytes], None]]] = {}
+        self.alive: set[str] = set()
+        self.puts = 0
+
+    def now_ns(self) -> int:
+        return self._now
+
+    def at(self, t_ns: int, callback: Callable[[], None]) -> None:
+        heapq.heappush(self._queue, (max(t_ns, self._now), next(self._order), callback))
+
+    def put(self, key: str, payload: bytes, qos: QoS) -> None:
+        self.puts += 1
+        listeners = self._match_cache.get(key)
+        if listeners is None:
+            listeners = [d for pattern, d in self._listeners if key_matches(pattern, key)]
+            self._match_cache[key] = listeners
+        for deliver in listeners:
+            self.at(self._now, lambda d=deliver: d(key, payload))
+
+    def listen(self, pattern: str, deliver: Callable[[str, bytes], None], qos: QoS) -> None:
+        self._listeners.append((pattern, deliver))
+        self._match_cache.clear()
+
+    def every(self, period_s: float, callback: Callable[[], None], phase_s: float = 0.0) -> None:
+        period = round(period_s * 1e9)
+        if period <= 0:
+            raise ValueError(f"timer period: must be > 0, got {period_s}")
+
+        def tick(t: int) -> None:
+            callback()
+            self.at(t + period, lambda: tick(t + period))
+
+        start = self._now + round(phase_s * 1e9)
+        self.at(start, lambda: tick(start))
+
+    def declare_alive(self, service: str, instance: str) -> None:
+        self.alive.add(f"{service}/{instance}")
+
+    def run_until(self, t_end_s: float, on_advance: Callable[[float], None] | None = None) -> None:
+        """Process events until the clock passes ``t_end_s``; ``on_advance(t)`` after each event."""
+        t_end = round(t_end_s * 1e9)
+        while self._queue and self._queue[0][0] <= t_end:
+            t, _, callback = heapq.heappop(self._queue)
+            self._now = t
+            callback()
+            if on_advance is not None:
+                on_advance(t * 1e-9)
+        self._now = t_end

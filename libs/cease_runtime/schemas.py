@@ -1,0 +1,93 @@
+"""Message and file schemas (JSON Schema in ``schemas/``) with two keywords of our own:
+
+- ``ndarray: {dtype: [...], shape: [n | null, ...], finite: bool}`` — an ``{dtype, shape, data}`` map;
+- ``finite: true`` — a number that is not NaN or inf.
+
+:meth:`SchemaRegistry.check` validates a decoded body and returns it with arrays as numpy; an error names the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from jsonschema import Draft202012Validator, validators
+from jsonschema.exceptions import ValidationError
+
+from .codec import ARRAY_KEYS, arrays_to_numpy, as_array
+
+SCHEMA_DIR = Path(__file__).resolve().parents[2] / "schemas"
+
+
+class SchemaError(ValueError):
+    """A body or file that does not match its schema; ``field`` is the dotted path of the offending value."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field, self.reason = field, reason
+
+
+def _ndarray(validator: Any, spec: dict[str, Any], instance: Any, schema: dict[str, Any]) -> Iterator[ValidationError]:
+    if not isinstance(instance, dict) or instance.keys() != ARRAY_KEYS:
+        yield ValidationError("expected an array map {dtype, shape, data}")
+        return
+    try:
+        arr = as_array(instance)
+    except (TypeError, ValueError) as exc:
+        yield ValidationError(f"bad array: {exc}")
+        return
+    if "dtype" in spec and arr.dtype.str not in spec["dtype"] and arr.dtype.name not in spec["dtype"]:
+        yield ValidationError(f"dtype {arr.dtype.name} not in {spec['dtype']}")
+    shape = spec.get("shape")
+    if shape is not None and (
+        len(shape) != arr.ndim or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True))
+    ):
+        yield ValidationError(f"shape {list(arr.shape)} does not match {shape}")
+    if "max_elements" in spec and arr.size > spec["max_elements"]:
+        yield ValidationError(f"{arr.size} elements, more than {spec['max_elements']}")
+    if spec.get("finite") and arr.dtype.kind == "f" and not np.isfinite(arr).all():
+        yield ValidationError("contains NaN or inf")
+
+
+def _finite(validator: Any, finite: bool, instance: Any, schema: dict[str, Any]) -> Iterator[ValidationError]:
+    if finite and isinstance(instance, float) and not math.isfinite(instance):
+        yield ValidationError(f"non-finite number {instance}")
+
+
+_Validator = validators.extend(Draft202012Validator, {"ndarray": _ndarray, "finite": _finite})
+
+
+def _field(error: ValidationError) -> str:
+    path = ".".join(str(p) for p in error.absolute_path)
+    return path or "(root)"
+
+
+class SchemaRegistry:
+    """All schemas found in a folder, by their ``$id``."""
+
+    def __init__(self, folder: Path = SCHEMA_DIR) -> None:
+        self.validators: dict[str, Any] = {}
+        for path in sorted(folder.glob("*.json")):
+            schema = json.loads(path.read_text())
+            _Validator.check_schema(schema)
+            self.validators[schema["$id"]] = _Validator(schema)
+
+    def check(self, schema_id: str, body: Any) -> Any:
+        """Validate ``body`` against ``schema_id``; return it with arrays converted. Raises :class:`SchemaError`."""
+        validator = self.validators.get(schema_id)
+        if validator is None:
+            raise SchemaError("schema", f"unknown schema {schema_id!r}")
+        error = next(iter(sorted(validator.iter_errors(body), key=lambda e: list(e.absolute_path))), None)
+        if error is not None:
+            raise SchemaError(_field(error), error.message)
+        return arrays_to_numpy(body)
+
+
+@cache
+def default_registry() -> SchemaRegistry:
+    return SchemaRegistry()
