@@ -49,7 +49,7 @@ def _brute_segment_distance(p0, p1, q0, q1, n=400):
 def test_segment_distance_matches_brute_force(p0, p1, q0, q1):
     d = segment_segment_distance(p0, p1, q0, q1)
     brute = _brute_segment_distance(p0, p1, q0, q1)
-    assert d <= brute + 1e-9
+    assert d <= brute + 1e-6  # degenerate (sub-micrometre) segments are treated as points
     assert brute - d < 0.02  # sampling resolution of the brute force
 
 

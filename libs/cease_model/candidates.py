@@ -28,23 +28,21 @@ class ServoLimits:
         check_positive("servo.accel", self.accel)
 
 
-def servo_follow(
-    start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits, lower: np.ndarray, upper: np.ndarray
-) -> np.ndarray:
-    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start`` and chasing ``targets (B, n, 2)``
-    (clipped to the servo range ``[lower, upper]``); ``start``, ``lower``, ``upper``: ``(2,)`` or one per row.
+def servo_step(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    target: np.ndarray,
+    dt: float,
+    limits: ServoLimits,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One step of a speed- and acceleration-limited head chasing ``target`` within ``[lower, upper]``.
 
-    Per axis and step the velocity aims at the target but never exceeds the servo speed, the speed from which the
-    head can still stop at the target (or before a range limit) decelerating at ``a``, or the change allowed by the
-    acceleration limit; so every trajectory is feasible and stays within the range.
+    The velocity aims at the target but never exceeds the servo speed, the speed from which the head can still stop
+    at the target (or before a range limit) decelerating at ``a``, or the change allowed by the acceleration limit.
+    Returns the new ``(pos, vel)``.
     """
-    b, n, _ = targets.shape
-    lower, upper = np.broadcast_to(lower, (b, 2)), np.broadcast_to(upper, (b, 2))
-    targets = np.clip(targets, lower[:, None], upper[:, None])
-    pos = np.broadcast_to(np.asarray(start, dtype=float), (b, 2)).copy()
-    vel = np.zeros((b, 2))
-    out = np.empty((b, n + 1, 2))
-    out[:, 0] = pos
     dv = limits.accel * dt
 
     def brake(dist: np.ndarray) -> np.ndarray:
@@ -54,13 +52,26 @@ def servo_follow(
         m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
         return np.minimum((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
 
+    err = np.clip(target, lower, upper) - pos
+    want = np.sign(err) * np.minimum(brake(np.abs(err)), limits.speed)
+    want = np.clip(want, -brake(pos - lower), brake(upper - pos))  # never faster than it can stop at a limit
+    vel = vel + np.clip(want - vel, -dv, dv)
+    return np.clip(pos + vel * dt, lower, upper), vel
+
+
+def servo_follow(
+    start: np.ndarray, targets: np.ndarray, dt: float, limits: ServoLimits, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
+    """Trajectories ``(B, n + 1, 2)`` of heads starting at rest at ``start`` and chasing ``targets (B, n, 2)``
+    (:func:`servo_step`); ``start``, ``lower``, ``upper``: ``(2,)`` or one per row. Every one is feasible."""
+    b, n, _ = targets.shape
+    lower, upper = np.broadcast_to(lower, (b, 2)), np.broadcast_to(upper, (b, 2))
+    pos = np.broadcast_to(np.asarray(start, dtype=float), (b, 2)).copy()
+    vel = np.zeros((b, 2))
+    out = np.empty((b, n + 1, 2))
+    out[:, 0] = pos
     for j in range(n):
-        err = targets[:, j] - pos
-        want = np.sign(err) * np.minimum(brake(np.abs(err)), limits.speed)
-        # never faster toward a range limit than the head can stop before it
-        want = np.clip(want, -brake(pos - lower), brake(upper - pos))
-        vel = vel + np.clip(want - vel, -dv, dv)
-        pos = np.clip(pos + vel * dt, lower, upper)
+        pos, vel = servo_step(pos, vel, targets[:, j], dt, limits, lower, upper)
         out[:, j + 1] = pos
     return out
 

@@ -143,3 +143,10 @@ def ray_capsule_distance(origins: np.ndarray, dirs: np.ndarray, caps: np.ndarray
             t_end = -bq - np.sqrt(hq)
             hits = np.minimum(hits, np.where((hq >= 0) & (t_end >= 0), t_end, np.inf))
     return np.min(hits, axis=-1, initial=np.inf)
+
+
+def first_per_voxel(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Indices (ascending) of the first point in each ``voxel``-sized cube; coordinates within ±100 km."""
+    keys = np.floor(points / voxel).astype(np.int64) + (1 << 20)
+    _, first = np.unique((keys[:, 0] << 42) | (keys[:, 1] << 21) | keys[:, 2], return_index=True)
+    return np.sort(first)

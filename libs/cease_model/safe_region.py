@@ -12,7 +12,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .checks import as_finite, check_positive
-from .geometry import angle_between, capsule_clearance, point_segment_distance, ray_capsule_distance, unit
+from .geometry import (
+    angle_between,
+    capsule_clearance,
+    first_per_voxel,
+    point_segment_distance,
+    ray_capsule_distance,
+    unit,
+)
 from .rig import RigGeometry
 from .sce import SCEs, isotropic_cov
 
@@ -174,9 +181,7 @@ def spawn_potentials(
     cells = np.flatnonzero(shrunk)
     points = grid.rig.position + grid.directions[cells] * update.depth[cells, None]
     # One potential per voxel, ranked by clearance to the arm at mid-horizon (nearest first).
-    voxel = np.floor(points / params.voxel).astype(np.int64) + (1 << 20)
-    _, first = np.unique((voxel[:, 0] << 42) | (voxel[:, 1] << 21) | voxel[:, 2], return_index=True)
-    first = np.sort(first)
+    first = first_per_voxel(points, params.voxel)
     coarse = capsule_clearance(points[first], horizon_caps[len(horizon_caps) // 2])
     reach = coarse - params.v_max * horizon < params.radius
     order = first[reach][np.argsort(coarse[reach], kind="stable")][: params.max_count]

@@ -1,0 +1,163 @@
+"""Scenario files (TOML, schema ``cease/scenario/v1``): people, the arm's joint trajectory, rigs, camera, boxes.
+
+A scenario is chosen by name (``deploy/scenarios/<name>.toml``) or by path. Errors name the field at fault.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cease_model.camera import PinholeCamera
+from cease_model.cell import RIG_PAN_LIMITS, RIG_TILT_LIMITS
+from cease_model.rig import RigGeometry
+from cease_runtime.schemas import SchemaError, default_registry
+
+from .human import Person
+from .motion import Motion
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "deploy" / "scenarios"
+SCHEMA_ID = "cease/scenario/v1"
+
+
+@dataclass(frozen=True)
+class RigSpec:
+    name: str
+    geometry: RigGeometry
+    initial: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmTrajectory:
+    """Piecewise-linear joint trajectory through ``waypoints`` at ``times``, optionally looping."""
+
+    times: np.ndarray
+    waypoints: np.ndarray
+    loop: bool
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t0, t1 = self.times[0], self.times[-1]
+        if self.loop and t1 > t0:
+            t = t0 + (t - t0) % (t1 - t0)
+        return np.stack([np.interp(t, self.times, self.waypoints[:, k]) for k in range(6)], axis=-1)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration: float
+    camera: PinholeCamera
+    rate_hz: float
+    noise: bool
+    rigs: tuple[RigSpec, ...]
+    arm: ArmTrajectory
+    boxes: np.ndarray
+    box_names: tuple[str, ...]
+    people: tuple[Person, ...]
+    source: str
+
+    def shapes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """All people's capsules ``(N, 7)`` and labels at time ``t``."""
+        if not self.people:
+            return np.zeros((0, 7)), np.zeros(0, np.int64)
+        parts = [p.shapes(t, i) for i, p in enumerate(self.people)]
+        return np.concatenate([c for c, _ in parts]), np.concatenate([lab for _, lab in parts])
+
+
+def resolve(name_or_path: str) -> Path:
+    """``exp1`` → ``deploy/scenarios/exp1.toml``; anything with a suffix or a slash is a path."""
+    p = Path(name_or_path)
+    if p.suffix or "/" in name_or_path:
+        return p
+    return SCENARIO_DIR / f"{name_or_path}.toml"
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Read, validate and build a scenario; raises ``ValueError`` naming the file and the field."""
+    path = resolve(name_or_path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"scenario: no file {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"scenario {path}: not TOML: {exc}") from None
+    try:
+        default_registry().check(SCHEMA_ID, raw)
+        return build_scenario(raw, str(path))
+    except SchemaError as exc:
+        raise ValueError(f"scenario {path}: {exc}") from None
+
+
+def build_scenario(raw: dict[str, Any], source: str) -> Scenario:
+    """A scenario from its (schema-checked) table; semantic errors raise :class:`SchemaError` with the field."""
+    cam = raw["camera"]
+    camera = PinholeCamera(cam["width"], cam["height"], np.deg2rad(cam["fov_h_deg"]), np.deg2rad(cam["fov_v_deg"]))
+    near, far = float(cam.get("near", 0.11)), float(cam.get("far", 3.0))
+    if near >= far:
+        raise SchemaError("camera.near", f"{near} must be below camera.far {far}")
+    rigs = []
+    names: set[str] = set()
+    for i, r in enumerate(raw["rigs"]):
+        if r["name"] in names:
+            raise SchemaError(f"rigs.{i}.name", f"duplicate rig name {r['name']!r}")
+        names.add(r["name"])
+        geom = RigGeometry(
+            position=np.array(r["position"], float),
+            yaw=np.deg2rad(r.get("yaw_deg", 0.0)),
+            pan_limits=RIG_PAN_LIMITS,
+            tilt_limits=RIG_TILT_LIMITS,
+            fov_h=camera.fov_h,
+            fov_v=camera.fov_v,
+            near=near,
+            far=far,
+            camera_offset=np.array([0.02, 0.0, 0.03]),
+        )
+        initial = np.deg2rad(np.array(r.get("initial_deg", [0.0, 0.0]), float))
+        try:
+            geom.check_states(initial, "initial")
+        except ValueError as exc:
+            raise SchemaError(f"rigs.{i}.initial_deg", str(exc)) from None
+        rigs.append(RigSpec(r["name"], geom, initial))
+    arm = raw["arm"]
+    times, waypoints = np.array(arm["times"], float), np.array(arm["waypoints"], float)
+    if len(times) != len(waypoints):
+        raise SchemaError("arm.waypoints", f"{len(waypoints)} waypoints for {len(times)} times")
+    if np.any(np.diff(times) <= 0):
+        raise SchemaError("arm.times", f"must be strictly increasing, got {times.tolist()}")
+    boxes = raw.get("boxes", [])
+    box_arr = np.array([[*b["min"], *b["max"]] for b in boxes], float).reshape(-1, 6)
+    for i, b in enumerate(box_arr):
+        if np.any(b[:3] >= b[3:]):
+            raise SchemaError(f"boxes.{i}.max", "every max coordinate must exceed min")
+    people = []
+    for i, p in enumerate(raw["people"]):
+        field = f"people.{i}"
+        arms = {
+            side: {
+                joint: Motion.from_spec(spec, f"{field}.{side}_arm.{joint}")
+                for joint, spec in p.get(f"{side}_arm", {}).items()
+            }
+            for side in ("right", "left")
+        }
+        sway = Motion.from_spec(p["sway"], f"{field}.sway", [0.0, 0.0, 0.0]) if "sway" in p else None
+        people.append(
+            Person(p["name"], np.array(p["position"], float), np.deg2rad(p.get("yaw_deg", 0.0)), p.get("height", 1.75), sway, arms)
+        )
+    return Scenario(
+        name=raw["name"],
+        duration=float(raw["duration"]),
+        camera=camera,
+        rate_hz=float(cam["rate_hz"]),
+        noise=bool(cam.get("noise", True)),
+        rigs=tuple(rigs),
+        arm=ArmTrajectory(times, waypoints, bool(arm.get("loop", True))),
+        boxes=box_arr,
+        box_names=tuple(b["name"] for b in boxes),
+        people=tuple(people),
+        source=source,
+    )

@@ -1,0 +1,77 @@
+"""Sim world: people, table and arm ray-cast into a noisy depth image per rig per frame, plus ground truth.
+
+It alone (with the metric) sees ground truth: the people's shapes, the heads' true angles, the part labels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cease_model.arm import ArmModel
+from cease_model.raycast import render_depth
+from cease_runtime.bus import Message, Node
+from cease_sim.human import PARTS
+from cease_sim.scenario import Scenario
+
+ARM_LABEL = 200
+BOX_LABEL = 100
+
+
+@dataclass(frozen=True)
+class SimWorldParams:
+    scenario: Scenario
+    seed: int = 0
+
+
+class SimWorld:
+    def __init__(self, node: Node, params: SimWorldParams, arm: ArmModel) -> None:
+        self.node, self.p, self.arm = node, params, arm
+        sc = params.scenario
+        self.rng = np.random.default_rng([params.seed, 1])
+        self.q = sc.arm(0.0)[0]
+        self.truth = {r.name: r.initial.copy() for r in sc.rigs}
+        node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state)
+        node.subscribe("servo_driver", "*", "head_truth", "cease/head_truth/v1", self.on_head)
+        node.timer(1.0 / sc.rate_hz, self.frame)
+
+    def on_joint_state(self, msg: Message) -> None:
+        self.q = self.arm.check_configurations(msg.body["q"])[0]
+
+    def on_head(self, msg: Message) -> None:
+        rig = msg.body["rig"]
+        if rig not in self.truth:
+            raise ValueError(f"rig: unknown rig {rig!r}")
+        self.truth[rig] = msg.body["angles"]
+
+    def render(self, t: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Noise-free depth and label images of every rig at time ``t``."""
+        sc = self.p.scenario
+        people, labels = sc.shapes(t)
+        arm_caps = self.arm.capsule_segments(self.q)[0]
+        caps = np.concatenate([people, arm_caps])
+        cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
+        out = []
+        for rig in sc.rigs:
+            rot, centre = rig.geometry.camera_pose(self.truth[rig.name])
+            out.append(
+                render_depth(sc.camera, rot, centre, caps, cap_labels, sc.boxes, np.full(len(sc.boxes), BOX_LABEL), rig.geometry.far)
+            )
+        return out
+
+    def frame(self) -> None:
+        sc = self.p.scenario
+        images = self.render(self.node.now())
+        n_parts = len(sc.people) * len(PARTS)
+        counts = np.zeros((len(sc.rigs), n_parts), np.int32)
+        for r, (rig, (depth, labels)) in enumerate(zip(sc.rigs, images, strict=True)):
+            valid = depth >= rig.geometry.near
+            counts[r] = np.bincount(labels[valid].astype(np.int64), minlength=n_parts + 1)[1 : n_parts + 1]
+            noisy = depth
+            if sc.noise:
+                sigma = sc.camera.depth_noise_sigma(depth)
+                noisy = (depth + self.rng.normal(0.0, 1.0, depth.shape) * sigma).astype(np.float32)
+            noisy = np.where(valid & (noisy >= rig.geometry.near), noisy, 0.0).astype(np.float32)
+            self.node.publish(f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels})
+        self.node.publish("ground_truth", "cease/ground_truth/v1", {"counts": counts})
