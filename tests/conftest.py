@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.cell import default_coos
 from cease_model.coos import Coos
+
+# Deterministic property tests: the same examples on every run and machine.
+settings.register_profile("deterministic", derandomize=True, deadline=None)
+settings.load_profile("deterministic")
 
 
 @pytest.fixture(scope="session")

@@ -18,6 +18,8 @@ class PinholeCamera:
     fov_h: float = np.deg2rad(72.0)
     fov_v: float = np.deg2rad(58.0)
     rays: np.ndarray = field(init=False, repr=False)
+    unit_rays: np.ndarray = field(init=False, repr=False)
+    axial: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.width < 8 or self.height < 8:
@@ -29,7 +31,10 @@ class PinholeCamera:
         uu, vv = np.meshgrid(u, v)
         # body frame: x forward, y left (column grows right → −y), z up (row grows down → −z)
         rays = np.stack([np.ones_like(uu), -(uu - self.cx) / self.fx, -(vv - self.cy) / self.fy], axis=-1)
-        object.__setattr__(self, "rays", rays)
+        norm = np.linalg.norm(rays, axis=-1)
+        object.__setattr__(self, "rays", rays)  # unit x: depth along the optical axis scales them to points
+        object.__setattr__(self, "unit_rays", rays / norm[..., None])
+        object.__setattr__(self, "axial", 1.0 / norm)  # depth per unit distance along each ray
 
     @property
     def fx(self) -> float:

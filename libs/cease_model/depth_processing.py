@@ -14,9 +14,11 @@ from .raycast import render_depth
 from .safe_region import SafeRegionGrid
 
 
-def back_project(camera: PinholeCamera, depth: np.ndarray, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """World points ``(H, W, 3)`` of a depth image (depth along the optical axis) from a camera pose."""
-    return centre + (camera.rays * depth[..., None]) @ rotation.T
+def back_project(
+    camera: PinholeCamera, depth: np.ndarray, rotation: np.ndarray, centre: np.ndarray, mask: np.ndarray
+) -> np.ndarray:
+    """World points ``(M, 3)`` of the pixels in ``mask`` (depth along the optical axis) from a camera pose."""
+    return centre + (camera.rays[mask] * depth[mask][:, None]) @ rotation.T
 
 
 def self_filter_mask(
@@ -50,46 +52,47 @@ def part_measurements(
     points: np.ndarray,
     depth: np.ndarray,
     labels: np.ndarray,
-    usable: np.ndarray,
     centre: np.ndarray,
     min_pixels: int,
     surface_offset: dict[int, float],
     floor_sigma: float = 0.02,
 ) -> PartMeasurements:
-    """One measurement per label with at least ``min_pixels`` usable pixels.
+    """One measurement per part label with at least ``min_pixels`` pixels (``points``, ``depth``, ``labels``: the
+    usable pixels, ``(M, 3)``, ``(M,)``, ``(M,)``).
 
     Position: the centroid of the part's points pushed ``surface_offset[label]`` further along the viewing ray (the
     camera sees the front surface, the SCE is the part's centre). Covariance: the spread of the points over their
     count, the depth noise along the ray, and a floor ``floor_sigma²`` for the model error.
     """
-    ids, positions, covs, pixels = [], [], [], []
-    lab = labels[usable]
-    pts = points[usable]
-    z = depth[usable]
-    for label in np.unique(lab):
-        if label == 0 or label not in surface_offset:
-            continue
-        sel = lab == label
-        n = int(sel.sum())
-        if n < min_pixels:
-            continue
-        p = pts[sel]
-        mean = p.mean(axis=0)
-        ray = mean - centre
-        ray /= np.linalg.norm(ray)
-        sigma_z = float(camera.depth_noise_sigma(np.median(z[sel])))
-        spread = np.cov(p.T) / n if n > 3 else np.zeros((3, 3))
-        cov = spread + sigma_z**2 * np.outer(ray, ray) + floor_sigma**2 * np.eye(3)
-        ids.append(int(label))
-        positions.append(mean + surface_offset[int(label)] * ray)
-        covs.append(0.5 * (cov + cov.T))
-        pixels.append(n)
+    ids = np.array(sorted(surface_offset), dtype=np.int64)
+    lookup = np.full(int(max(ids.max(initial=0), labels.max(initial=0))) + 1, -1)
+    lookup[ids] = np.arange(len(ids))
+    slot = lookup[labels.astype(np.int64)]
+    keep = slot >= 0
+    slot, p, z = slot[keep], points[keep], depth[keep]
     k = len(ids)
+    count = np.bincount(slot, minlength=k).astype(float)
+    found = count >= max(min_pixels, 2)
+    n = np.maximum(count, 1.0)
+    mean = np.stack([np.bincount(slot, p[:, a], k) for a in range(3)], axis=1) / n[:, None]
+    second = (
+        np.stack(
+            [np.stack([np.bincount(slot, p[:, a] * p[:, b], k) for b in range(3)], axis=1) for a in range(3)], axis=1
+        )
+        / n[:, None, None]
+    )
+    spread = (second - mean[:, :, None] * mean[:, None, :]) / n[:, None, None]
+    z_mean = np.bincount(slot, z, k) / n
+    ray = mean - centre
+    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
+    sigma_z = camera.depth_noise_sigma(z_mean)
+    cov = spread + (sigma_z**2)[:, None, None] * ray[:, :, None] * ray[:, None, :] + floor_sigma**2 * np.eye(3)
+    offset = np.array([surface_offset[int(i)] for i in ids])
     return PartMeasurements(
-        np.array(ids, np.int32),
-        np.array(positions, float).reshape(k, 3),
-        np.array(covs, float).reshape(k, 3, 3),
-        np.array(pixels, np.int32),
+        ids[found].astype(np.int32),
+        (mean + offset[:, None] * ray)[found],
+        (0.5 * (cov + np.swapaxes(cov, 1, 2)))[found],
+        count[found].astype(np.int32),
     )
 
 
@@ -103,8 +106,9 @@ def visible_cells(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Safe-region cells in the image and the depth seen free along each (DESIGN.md §8.7).
 
-    A cell's direction (from the pivot; the camera's small offset is neglected) is projected into the image; the depth seen free is the nearest return in a 3 × 3 patch
-    (``d_max`` where nothing returns, i.e. free to the sensor's range). ``blocked`` marks pixels of the robot: they
+    A cell's direction (from the pivot; the camera's small offset is neglected) is projected into the image; the
+    depth seen free is the nearest return in a 3 × 3 patch (``d_max`` where nothing returns, i.e. free to the
+    sensor's range). ``blocked`` marks pixels of the robot: they
     return too (the arm hides what is behind it).
     """
     p_cam = grid.directions @ rotation  # world direction into the camera body frame (rotation about the centre)

@@ -66,6 +66,53 @@ def _box_t(ox, oy, oz, dx, dy, dz, lo, hi):
     return tmin
 
 
+_NEAR_CLIP = 0.05  # geometry nearer than this to the camera plane is not rendered (a depth camera sees none)
+
+
+@numba.njit(cache=True)
+def _pixel_box(ax, ay, az, bx, by, bz, r, rot, fx, fy, cx, cy, w, h):
+    """Pixel rectangle (j0, j1, i0, i1) that contains a capsule's image (ends relative to the camera centre)."""
+    # end points in the camera body frame
+    qa = (
+        rot[0, 0] * ax + rot[1, 0] * ay + rot[2, 0] * az,
+        rot[0, 1] * ax + rot[1, 1] * ay + rot[2, 1] * az,
+        rot[0, 2] * ax + rot[1, 2] * ay + rot[2, 2] * az,
+    )
+    qb = (
+        rot[0, 0] * bx + rot[1, 0] * by + rot[2, 0] * bz,
+        rot[0, 1] * bx + rot[1, 1] * by + rot[2, 1] * bz,
+        rot[0, 2] * bx + rot[1, 2] * by + rot[2, 2] * bz,
+    )
+    x_hi = max(qa[0], qb[0]) + r
+    if x_hi < _NEAR_CLIP:
+        return 1, 0, 1, 0
+    if min(qa[0], qb[0]) - r > _NEAR_CLIP:
+        # both end spheres in front: the union of their projected discs bounds the image
+        umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
+        for q in (qa, qb):
+            su, sv = r * fx / (q[0] - r), r * fy / (q[0] - r)
+            u, v = cx - fx * q[1] / q[0], cy - fy * q[2] / q[0]
+            umin, umax = min(umin, u - su), max(umax, u + su)
+            vmin, vmax = min(vmin, v - sv), max(vmax, v + sv)
+    else:
+        # crossing the near plane: bound y/x and z/x over the capsule's box in the camera frame, x ≥ the clip
+        x_lo = max(min(qa[0], qb[0]) - r, _NEAR_CLIP)
+        ratios = np.empty(4)
+        for k in (1, 2):
+            lo, hi = min(qa[k], qb[k]) - r, max(qa[k], qb[k]) + r
+            if lo >= 0:
+                ratios[2 * k - 2], ratios[2 * k - 1] = lo / x_hi, hi / x_lo
+            elif hi <= 0:
+                ratios[2 * k - 2], ratios[2 * k - 1] = lo / x_lo, hi / x_hi
+            else:
+                ratios[2 * k - 2], ratios[2 * k - 1] = lo / x_lo, hi / x_lo
+        umin, umax = cx - fx * ratios[1], cx - fx * ratios[0]
+        vmin, vmax = cy - fy * ratios[3], cy - fy * ratios[2]
+    j0, j1 = max(0, int(np.floor(umin - 1))), min(w - 1, int(np.ceil(umax + 1)))
+    i0, i1 = max(0, int(np.floor(vmin - 1))), min(h - 1, int(np.ceil(vmax + 1)))
+    return j0, j1, i0, i1
+
+
 @numba.njit(cache=True)
 def _render(rays_w, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
     h, w = depth.shape
@@ -86,26 +133,11 @@ def _render(rays_w, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
     # capsules: only the pixels of their projected bounding box
     for n in range(caps.shape[0]):
         ax, ay, az, bx, by, bz, r = caps[n, 0], caps[n, 1], caps[n, 2], caps[n, 3], caps[n, 4], caps[n, 5], caps[n, 6]
-        umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
-        behind = False
-        for px, py, pz in ((ax, ay, az), (bx, by, bz)):
-            # body-frame coordinates of the end point: rotᵀ (p − origin)
-            qx = rot[0, 0] * (px - ox) + rot[1, 0] * (py - oy) + rot[2, 0] * (pz - oz)
-            qy = rot[0, 1] * (px - ox) + rot[1, 1] * (py - oy) + rot[2, 1] * (pz - oz)
-            qz = rot[0, 2] * (px - ox) + rot[1, 2] * (py - oy) + rot[2, 2] * (pz - oz)
-            if qx - r <= 1e-3:
-                behind = True
-                break
-            su, sv = r * fx / (qx - r), r * fy / (qx - r)
-            u, v = cx - fx * qy / qx, cy - fy * qz / qx
-            umin, umax = min(umin, u - su - 1), max(umax, u + su + 1)
-            vmin, vmax = min(vmin, v - sv - 1), max(vmax, v + sv + 1)
-        if behind:  # an end point near or behind the camera plane: test every pixel
-            umin, umax, vmin, vmax = 0.0, w - 1.0, 0.0, h - 1.0
-        j0, j1 = max(0, int(umin)), min(w - 1, int(umax))
-        i0, i1 = max(0, int(vmin)), min(h - 1, int(vmax))
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
+        box = _pixel_box(ax - ox, ay - oy, az - oz, bx - ox, by - oy, bz - oz, r, rot, fx, fy, cx, cy, w, h)
+        if box[0] > box[1] or box[2] > box[3]:
+            continue
+        for i in range(box[2], box[3] + 1):
+            for j in range(box[0], box[1] + 1):
                 dx, dy, dz = rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2]
                 t = _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r)
                 if t < depth[i, j]:
@@ -135,15 +167,14 @@ def render_depth(
     ``rotation``/``origin``: camera body frame in the world; ``capsules``: ``(C, 7)``; ``boxes``: ``(B, 6)`` rows
     ``(min_xyz, max_xyz)``. Labels are those of the nearest shape hit, 0 for none.
     """
-    norm = np.linalg.norm(camera.rays, axis=-1)
-    rays_w = np.ascontiguousarray((camera.rays / norm[..., None]) @ rotation.T)
+    rays_w = np.ascontiguousarray(camera.unit_rays @ rotation.T)
     depth = np.empty((camera.height, camera.width))
     labels = np.empty((camera.height, camera.width), np.int64)
     boxes = np.zeros((0, 6)) if boxes is None else np.ascontiguousarray(boxes, dtype=float)
     box_labels = np.zeros(0, np.int64) if box_labels is None else np.asarray(box_labels, np.int64)
     _render(
         rays_w,
-        1.0 / norm,
+        camera.axial,
         np.ascontiguousarray(origin, dtype=float),
         np.ascontiguousarray(rotation, dtype=float),
         camera.fx,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from .checks import as_finite, check_positive
@@ -101,20 +102,30 @@ def t_sc(depth: np.ndarray, v_max: float, t: float) -> np.ndarray:
     return np.maximum(depth - v_max * t, 0.0)
 
 
+@numba.njit(cache=True)
+def _t_se_kernel(depth, neighbours, angle, start, vt, value, source):  # pragma: no cover - compiled
+    n = len(start)
+    for k in range(n):
+        end = start[k + 1] if k + 1 < n else len(neighbours)
+        best, arg = depth[k], k  # a cell is always its own neighbour
+        for i in range(start[k] + 1, end):
+            j = neighbours[i]
+            d = depth[j]
+            if angle[i] * d < vt and d < best:
+                best, arg = d, j
+        value[k], source[k] = best, arg
+
+
 def t_se(depth: np.ndarray, grid: SafeRegionGrid, v_max: float, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Paper eq. (safe_region) ``T_se``: ``min SR(s_vj)`` over ``N(s_vk) = {j : |s_vk − s_vj| · SR(s_vj) < v_max t}``.
 
     ``|·|`` is the arc between cell directions; a cell is always its own neighbour, so ``T_se`` never deepens it.
-    ``depth``: ``(N,)``. Returns the value and the source cell of the minimum.
+    ``depth``: ``(N,)``. Returns the value and the source cell of the minimum (compiled loop over the CSR lists).
     """
-    nb_depth = depth[grid.neighbours]
-    admitted = grid.neighbour_angle * nb_depth < v_max * t
-    admitted[grid.neighbour_start] = True
-    masked = np.where(admitted, nb_depth, np.inf)
-    value = np.minimum.reduceat(masked, grid.neighbour_start)
-    owner_value = np.repeat(value, np.diff(np.append(grid.neighbour_start, len(masked))))
-    pair = np.where(masked == owner_value, np.arange(len(masked)), len(masked))
-    return value, grid.neighbours[np.minimum.reduceat(pair, grid.neighbour_start)]
+    depth = np.ascontiguousarray(depth, dtype=float)
+    value, source = np.empty(grid.size), np.empty(grid.size, np.int64)
+    _t_se_kernel(depth, grid.neighbours, grid.neighbour_angle, grid.neighbour_start, v_max * t, value, source)
+    return value, source
 
 
 def t_s(depth: np.ndarray, grid: SafeRegionGrid, v_max: float, t: float, seen_depth: np.ndarray) -> SafeRegionUpdate:

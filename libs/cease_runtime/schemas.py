@@ -20,6 +20,7 @@ from jsonschema import Draft202012Validator, validators
 from jsonschema.exceptions import ValidationError
 
 from .codec import ARRAY_KEYS, arrays_to_numpy, as_array
+from .fastcheck import FieldError, compile_schema
 
 SCHEMA_DIR = Path(__file__).resolve().parents[2] / "schemas"
 
@@ -68,17 +69,32 @@ def _field(error: ValidationError) -> str:
 
 
 class SchemaRegistry:
-    """All schemas found in a folder, by their ``$id``."""
+    """All schemas found in a folder, by their ``$id``. Flat message schemas run through a compiled checker
+    (:mod:`cease_runtime.fastcheck`); the rest (scenario and deploy files) through jsonschema."""
 
     def __init__(self, folder: Path = SCHEMA_DIR) -> None:
         self.validators: dict[str, Any] = {}
+        self.compiled: dict[str, Any] = {}
         for path in sorted(folder.glob("*.json")):
             schema = json.loads(path.read_text())
             _Validator.check_schema(schema)
             self.validators[schema["$id"]] = _Validator(schema)
+            compiled = compile_schema(schema)
+            if compiled is not None:
+                self.compiled[schema["$id"]] = compiled
 
     def check(self, schema_id: str, body: Any) -> Any:
         """Validate ``body`` against ``schema_id``; return it with arrays converted. Raises :class:`SchemaError`."""
+        compiled = self.compiled.get(schema_id)
+        if compiled is not None:
+            try:
+                return compiled(body)
+            except FieldError as exc:
+                raise SchemaError(exc.field, exc.reason) from None
+        return self.check_generic(schema_id, body)
+
+    def check_generic(self, schema_id: str, body: Any) -> Any:
+        """Validate with jsonschema (every keyword) and convert arrays."""
         validator = self.validators.get(schema_id)
         if validator is None:
             raise SchemaError("schema", f"unknown schema {schema_id!r}")

@@ -46,7 +46,7 @@ class SimulatedHead:
 
     def read(self) -> np.ndarray:
         """Encoder angles: the motor angles quantised to whole steps."""
-        return np.round(self.motor / self.resolution) * self.resolution
+        return np.clip(np.round(self.motor / self.resolution) * self.resolution, self.lower, self.upper)
 
     def truth(self) -> np.ndarray:
         return self.camera.copy()

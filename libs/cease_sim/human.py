@@ -58,7 +58,9 @@ class Person:
             elbow = np.deg2rad(float(motions["elbow"](t))) if "elbow" in motions else 0.0
             shoulder = np.array([0, sign * 0.2 * s, 1.42 * s])
             upper = np.array([np.sin(flex) * np.cos(abd), sign * np.sin(abd), -np.cos(flex) * np.cos(abd)])
-            fore = np.array([np.sin(flex + elbow) * np.cos(abd), sign * np.sin(abd), -np.cos(flex + elbow) * np.cos(abd)])
+            fore = np.array(
+                [np.sin(flex + elbow) * np.cos(abd), sign * np.sin(abd), -np.cos(flex + elbow) * np.cos(abd)]
+            )
             elbow_p = shoulder + 0.30 * s * upper
             wrist = elbow_p + 0.26 * s * fore
             hand = wrist + 0.06 * s * fore

@@ -146,7 +146,14 @@ def build_scenario(raw: dict[str, Any], source: str) -> Scenario:
         }
         sway = Motion.from_spec(p["sway"], f"{field}.sway", [0.0, 0.0, 0.0]) if "sway" in p else None
         people.append(
-            Person(p["name"], np.array(p["position"], float), np.deg2rad(p.get("yaw_deg", 0.0)), p.get("height", 1.75), sway, arms)
+            Person(
+                p["name"],
+                np.array(p["position"], float),
+                np.deg2rad(p.get("yaw_deg", 0.0)),
+                p.get("height", 1.75),
+                sway,
+                arms,
+            )
         )
     return Scenario(
         name=raw["name"],

@@ -13,7 +13,7 @@ from cease_sim.scenario import ArmTrajectory
 @dataclass(frozen=True)
 class ArmDriverParams:
     trajectory: ArmTrajectory
-    rate_hz: float = 100.0
+    rate_hz: float = 50.0
     plan_rate_hz: float = 10.0
     horizon: float = 1.0
     steps: int = 10

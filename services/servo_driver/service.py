@@ -22,7 +22,14 @@ class ServoDriver:
     def __init__(self, node: Node, params: ServoDriverParams, head: PanTiltHead) -> None:
         self.node, self.p, self.head = node, params, head
         self.trajectory: tuple[int, float, np.ndarray] | None = None
-        node.subscribe("scheduler", "main", f"vision_trajectory/{params.rig}", "cease/vision_trajectory/v1", self.on_trajectory, QoS.COMMAND)
+        node.subscribe(
+            "scheduler",
+            "main",
+            f"vision_trajectory/{params.rig}",
+            "cease/vision_trajectory/v1",
+            self.on_trajectory,
+            QoS.COMMAND,
+        )
         node.timer(1.0 / params.rate_hz, self.tick)
         node.timer(1.0 / params.publish_hz, self.publish)
 
@@ -50,7 +57,9 @@ class ServoDriver:
 
     def publish(self) -> None:
         now = self.node.now_ns()
-        self.node.publish("head_angles", "cease/head_angles/v1", {"rig": self.p.rig, "angles": self.head.read(), "read_ns": now})
+        self.node.publish(
+            "head_angles", "cease/head_angles/v1", {"rig": self.p.rig, "angles": self.head.read(), "read_ns": now}
+        )
         truth = getattr(self.head, "truth", None)
         if truth is not None:
             self.node.publish("head_truth", "cease/head_truth/v1", {"rig": self.p.rig, "angles": truth()})

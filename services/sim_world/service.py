@@ -56,7 +56,16 @@ class SimWorld:
         for rig in sc.rigs:
             rot, centre = rig.geometry.camera_pose(self.truth[rig.name])
             out.append(
-                render_depth(sc.camera, rot, centre, caps, cap_labels, sc.boxes, np.full(len(sc.boxes), BOX_LABEL), rig.geometry.far)
+                render_depth(
+                    sc.camera,
+                    rot,
+                    centre,
+                    caps,
+                    cap_labels,
+                    sc.boxes,
+                    np.full(len(sc.boxes), BOX_LABEL),
+                    rig.geometry.far,
+                )
             )
         return out
 
@@ -71,7 +80,9 @@ class SimWorld:
             noisy = depth
             if sc.noise:
                 sigma = sc.camera.depth_noise_sigma(depth)
-                noisy = (depth + self.rng.normal(0.0, 1.0, depth.shape) * sigma).astype(np.float32)
+                noisy = depth + self.rng.standard_normal(depth.shape, dtype=np.float32) * sigma
             noisy = np.where(valid & (noisy >= rig.geometry.near), noisy, 0.0).astype(np.float32)
-            self.node.publish(f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels})
+            self.node.publish(
+                f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels}
+            )
         self.node.publish("ground_truth", "cease/ground_truth/v1", {"counts": counts})

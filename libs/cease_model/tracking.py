@@ -1,0 +1,89 @@
+"""Per-part tracking: a constant-velocity Kalman filter consistent with the OUE law, and the CPE of tracked SCEs.
+
+The prediction adds ``t² a² I`` to the velocity covariance and propagates the position by ``x + v t`` — the OUE
+growth of eq. (covariance_update) with DESIGN.md §8.3 — keeping the position–velocity cross-covariance the paper
+drops, so a position measurement also corrects the velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import check_spd
+from .cpe import collision_criterion, combine_cpe, poe, worst_case_criterion
+from .sce import SCEs, certainty
+
+
+@dataclass
+class TrackState:
+    """State ``[x, v]`` (6,) and covariance (6, 6) of one tracked part, and when it was last measured."""
+
+    mean: np.ndarray
+    cov: np.ndarray
+    stamp: float
+    last_seen: float
+
+
+def kf_predict(mean: np.ndarray, cov: np.ndarray, t: float, a_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """``x' = x + t v``; ``P' = F P Fᵀ + diag(0, t² a_max² I)`` (eq. covariance_update with the cross terms)."""
+    f = np.eye(6)
+    f[:3, 3:] = t * np.eye(3)
+    q = np.zeros((6, 6))
+    q[3:, 3:] = (t * a_max) ** 2 * np.eye(3)
+    return f @ mean, f @ cov @ f.T + q
+
+
+def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman update with a position measurement ``z`` of covariance ``r`` (Joseph form, stays symmetric PD)."""
+    h = np.zeros((3, 6))
+    h[:, :3] = np.eye(3)
+    s = h @ cov @ h.T + r
+    k = np.linalg.solve(s, h @ cov).T
+    i_kh = np.eye(6) - k @ h
+    new_cov = i_kh @ cov @ i_kh.T + k @ r @ k.T
+    return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
+
+
+def new_track(z: np.ndarray, r: np.ndarray, stamp: float, sigma_v: float) -> TrackState:
+    """A track at a first measurement: position from it, velocity 0 with standard deviation ``sigma_v``."""
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = check_spd("measurement covariance", r)
+    cov[3:, 3:] = sigma_v**2 * np.eye(3)
+    return TrackState(np.concatenate([z, np.zeros(3)]), cov, stamp, stamp)
+
+
+def tracks_to_sces(
+    tracks: list[TrackState], radius: np.ndarray, sigma_o: float, sigma_w: float, r_p: float, r_o: float
+) -> SCEs:
+    """SCEs from tracks: position, velocity and their covariance blocks, certainty from the covariance (bound);
+    orientation is not measured (o = ω = 0, constant covariances ``σ_o² I``, ``σ_ω² I``)."""
+    k = len(tracks)
+    cov = np.zeros((k, 4, 3, 3))
+    for n, tr in enumerate(tracks):
+        cov[n, 0], cov[n, 2] = tr.cov[:3, :3], tr.cov[3:, 3:]
+    cov[:, 1] = sigma_o**2 * np.eye(3)
+    cov[:, 3] = sigma_w**2 * np.eye(3)
+    x = np.array([tr.mean[:3] for tr in tracks]).reshape(k, 3)
+    v = np.array([tr.mean[3:] for tr in tracks]).reshape(k, 3)
+    u = certainty(cov, r_p, r_o)
+    return SCEs(x, np.zeros((k, 3)), v, np.zeros((k, 3)), cov, u, radius, np.zeros(k, bool))
+
+
+def sce_cpe(
+    sces: SCEs, observed: np.ndarray, horizon_caps: np.ndarray, dt: float, a_max: float, margin: float
+) -> tuple[np.ndarray, float]:
+    """CPE of each SCE against the arm's plan over the horizon (eq. PoE, combined over the intervals and over
+    SCEs as independent events, §8.4), with the current certainty and observation state held."""
+    n = len(horizon_caps) - 1
+    t = dt * np.arange(n + 1)
+    path = sces.x[None] + t[:, None, None] * sces.v[None]
+    caps = horizon_caps[1:, None]
+    l_nom = collision_criterion(path[1:], sces.radius, caps, margin, x_prev=path[:-1])
+    l_worst = worst_case_criterion(
+        sces.x[None], sces.v[None], t[1:, None], a_max, sces.radius, caps, margin, t[:-1, None]
+    )
+    per_step = poe(l_nom, l_worst, observed[None], sces.u[None])
+    per_sce = combine_cpe(per_step, axis=0)
+    return per_sce, float(combine_cpe(per_sce))

@@ -1,0 +1,135 @@
+"""A compiled checker for the flat JSON Schemas messages use, ~20× faster than generic validation.
+
+Supported: an ``object`` of ``properties`` (``required``, ``additionalProperties: false``) whose values are
+``ndarray`` maps, ``integer`` (``minimum``), ``number`` (``finite``, ``exclusiveMinimum``, ``maximum``) or
+``string`` (``enum``, ``pattern``, ``maxLength``). Anything else returns ``None`` from :func:`compile_schema` and the
+registry validates with jsonschema; a test cross-checks both on the same bad inputs.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .codec import ARRAY_KEYS
+
+Check = Callable[[Any], Any]
+
+
+class FieldError(ValueError):
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"{field}: {reason}")
+        self.field, self.reason = field, reason
+
+
+def _array_check(name: str, spec: dict[str, Any]) -> Check:
+    dtypes = {np.dtype(d).str for d in spec.get("dtype", [])}
+    shape = spec.get("shape")
+    max_elements = spec.get("max_elements")
+    finite = spec.get("finite", False)
+
+    def check(value: Any) -> np.ndarray:
+        if not isinstance(value, dict) or value.keys() != ARRAY_KEYS:
+            raise FieldError(name, "expected an array map {dtype, shape, data}")
+        try:
+            dtype = np.dtype(value["dtype"])
+            dims = [int(s) for s in value["shape"]]
+        except (TypeError, ValueError) as exc:
+            raise FieldError(name, f"bad array: {exc}") from None
+        data = value["data"]
+        if not isinstance(data, bytes | bytearray):
+            raise FieldError(name, f"bad array: data must be bytes, got {type(data).__name__}")
+        if dtypes and dtype.str not in dtypes:
+            raise FieldError(name, f"dtype {dtype.name} not in {spec['dtype']}")
+        size = math.prod(dims)
+        if any(d < 0 for d in dims) or size * dtype.itemsize != len(data):
+            raise FieldError(name, f"bad array: shape {dims} × {dtype.str} does not match {len(data)} bytes")
+        if shape is not None and (
+            len(shape) != len(dims) or any(s is not None and s != d for s, d in zip(shape, dims, strict=True))
+        ):
+            raise FieldError(name, f"shape {dims} does not match {shape}")
+        if max_elements is not None and size > max_elements:
+            raise FieldError(name, f"{size} elements, more than {max_elements}")
+        arr = np.frombuffer(data, dtype=dtype).reshape(dims)
+        if finite and dtype.kind == "f" and not np.isfinite(arr).all():
+            raise FieldError(name, "contains NaN or inf")
+        return arr
+
+    return check
+
+
+def _scalar_check(name: str, spec: dict[str, Any]) -> Check | None:
+    kind = spec.get("type")
+    if kind == "integer" and set(spec) <= {"type", "minimum"}:
+        lo = spec.get("minimum")
+
+        def check_int(value: Any) -> int:
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise FieldError(name, f"{value!r} is not of type 'integer'")
+            if lo is not None and value < lo:
+                raise FieldError(name, f"{value} is less than the minimum of {lo}")
+            return value
+
+        return check_int
+    if kind == "number" and set(spec) <= {"type", "finite", "exclusiveMinimum", "maximum"}:
+        finite, lo, hi = spec.get("finite", False), spec.get("exclusiveMinimum"), spec.get("maximum")
+
+        def check_num(value: Any) -> float:
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise FieldError(name, f"{value!r} is not of type 'number'")
+            if finite and not math.isfinite(value):
+                raise FieldError(name, f"non-finite number {value}")
+            if lo is not None and not value > lo:
+                raise FieldError(name, f"{value} is less than or equal to the minimum of {lo}")
+            if hi is not None and value > hi:
+                raise FieldError(name, f"{value} is greater than the maximum of {hi}")
+            return value
+
+        return check_num
+    if kind == "string" and set(spec) <= {"type", "enum", "pattern", "maxLength"}:
+        enum, max_len = spec.get("enum"), spec.get("maxLength")
+        pattern = re.compile(spec["pattern"]) if "pattern" in spec else None
+
+        def check_str(value: Any) -> str:
+            if not isinstance(value, str):
+                raise FieldError(name, f"{value!r} is not of type 'string'")
+            if enum is not None and value not in enum:
+                raise FieldError(name, f"{value!r} is not one of {enum}")
+            if max_len is not None and len(value) > max_len:
+                raise FieldError(name, f"{value!r} is too long")
+            if pattern is not None and not pattern.search(value):
+                raise FieldError(name, f"{value!r} does not match {pattern.pattern!r}")
+            return value
+
+        return check_str
+    return None
+
+
+def compile_schema(schema: dict[str, Any]) -> Check | None:
+    """A checker returning the body with arrays as numpy, raising :class:`FieldError`; ``None`` if unsupported."""
+    if schema.get("type") != "object" or schema.get("additionalProperties") is not False:
+        return None
+    fields: dict[str, Check] = {}
+    for name, spec in schema.get("properties", {}).items():
+        check = _array_check(name, spec["ndarray"]) if set(spec) == {"ndarray"} else _scalar_check(name, spec)
+        if check is None:
+            return None
+        fields[name] = check
+    required = list(schema.get("required", []))
+
+    def check_body(body: Any) -> dict[str, Any]:
+        if not isinstance(body, dict):
+            raise FieldError("(root)", f"{type(body).__name__} is not of type 'object'")
+        for name in required:
+            if name not in body:
+                raise FieldError("(root)", f"{name!r} is a required property")
+        extra = body.keys() - fields.keys()
+        if extra:
+            raise FieldError("(root)", f"additional properties are not allowed ({', '.join(sorted(map(str, extra)))})")
+        return {name: fields[name](value) for name, value in body.items()}
+
+    return check_body

@@ -1,0 +1,100 @@
+"""Builds the services of a simulated cell from a scenario: one factory per service, so the same code serves the
+in-process run (all on one transport) and one-service-per-process deployments."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from cease_model.arm import ArmModel, load_jaka_zu7
+from cease_model.coos import Coos, CoosParams
+from cease_model.policies import working_volume_centre
+from cease_model.safe_region import SafeRegionGrid
+from cease_runtime.bus import Node
+from services.arm_driver.service import ArmDriver, ArmDriverParams
+from services.perception.service import Perception, PerceptionParams
+from services.scheduler.service import Scheduler, SchedulerParams
+from services.servo_driver.service import ServoDriver, ServoDriverParams
+from services.sim_world.service import SimWorld, SimWorldParams
+from services.tracker.service import Tracker, TrackerParams
+
+from .head import SimulatedHead
+from .human import PART_RADIUS, PARTS, part_label
+from .scenario import Scenario
+
+# perception: the SCE is the part's centre, the camera sees its front surface (about this much nearer)
+SURFACE_OFFSET = {"Body": 0.12, "RA": 0.035, "RH": 0.035, "LA": 0.035, "LH": 0.035}
+
+
+@dataclass
+class Cell:
+    """Everything services of one simulated cell share: scenario, arm model, rig geometry and grids."""
+
+    scenario: Scenario
+    policy: str = "cease"
+    seed: int = 0
+    coos_params: CoosParams = field(default_factory=CoosParams)
+    min_pixels: int = 20
+    scheduler_hz: float = 5.0
+    arm: ArmModel = field(default_factory=load_jaka_zu7)
+
+    @cached_property
+    def rig_names(self) -> tuple[str, ...]:
+        return tuple(r.name for r in self.scenario.rigs)
+
+    @cached_property
+    def grids(self) -> dict[str, SafeRegionGrid]:
+        return {r.name: SafeRegionGrid(r.geometry) for r in self.scenario.rigs}
+
+    @cached_property
+    def coos(self) -> Coos:
+        rigs = tuple(r.geometry for r in self.scenario.rigs)
+        return Coos(rigs, tuple(self.grids[n] for n in self.rig_names), self.coos_params)
+
+    def part_table(self, values: dict[str, float]) -> dict[int, float]:
+        return {part_label(i, k): values[p] for i in range(len(self.scenario.people)) for k, p in enumerate(PARTS)}
+
+    @cached_property
+    def fixed_point(self) -> np.ndarray:
+        """The centre of the arm's working volume along one loop of its trajectory (the ``fixed`` baseline's aim)."""
+        arm = self.scenario.arm
+        t = np.linspace(arm.times[0], arm.times[-1], 50)
+        return working_volume_centre(self.arm.capsule_segments(arm(t)))
+
+    def build(self, name: str, instance: str, node: Node) -> object:
+        """The service ``name``/``instance`` on ``node``."""
+        sc, p = self.scenario, self.coos_params
+        if name == "sim_world":
+            return SimWorld(node, SimWorldParams(sc, self.seed), self.arm)
+        if name == "arm_driver":
+            return ArmDriver(node, ArmDriverParams(sc.arm, horizon=p.horizon, steps=p.steps))
+        rig = {r.name: r for r in sc.rigs}.get(instance)
+        if name == "servo_driver" and rig is not None:
+            g = rig.geometry
+            return ServoDriver(node, ServoDriverParams(rig.name), SimulatedHead(rig.initial, g.lower, g.upper, p.servo))
+        if name == "perception" and rig is not None:
+            params = PerceptionParams(
+                rig.name,
+                rig.geometry,
+                sc.camera,
+                min_pixels=self.min_pixels,
+                d_max=p.d_max,
+                surface_offset=self.part_table(SURFACE_OFFSET),
+            )
+            return Perception(node, params, self.arm, self.grids[rig.name])
+        if name == "tracker":
+            params = TrackerParams(
+                self.rig_names, self.part_table(PART_RADIUS), a_max=p.a_max, v_max=p.potentials.v_max, d_max=p.d_max
+            )
+            return Tracker(node, params, self.arm, self.grids)
+        if name == "scheduler":
+            params = SchedulerParams(self.rig_names, self.policy, self.scheduler_hz, self.fixed_point)
+            return Scheduler(node, params, self.arm, self.coos)
+        raise ValueError(f"service: unknown service {name!r} / instance {instance!r}")
+
+    def services(self) -> list[tuple[str, str]]:
+        """Every (service, instance) of the cell, in start order."""
+        rigs = [(s, r) for s in ("servo_driver", "perception") for r in self.rig_names]
+        return [("arm_driver", "main"), *rigs, ("tracker", "main"), ("scheduler", "main"), ("sim_world", "main")]

@@ -1,0 +1,111 @@
+"""The temporal-coverage experiment (paper Table I) on the in-process lockstep bus.
+
+A part counts as observed in a frame when some camera sees at least ``min_pixels`` of its pixels (noise-free
+labels, occlusion included; the same threshold perception needs for a measurement). Coverage = observed frames /
+frames; Avg = mean over the five parts.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cease_runtime.bus import Message, Node
+from cease_runtime.lockstep import LockstepTransport
+
+from .cell import Cell
+from .human import PARTS
+
+
+@dataclass
+class CoverageRun:
+    """Results of one policy's run."""
+
+    coverage: dict[str, float]
+    frames: int
+    cpe_t: list[float] = field(default_factory=list)
+    cpe: list[float] = field(default_factory=list)
+    wall_s: float = 0.0
+    sim_s: float = 0.0
+    status: dict[str, dict] = field(default_factory=dict)
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+class CoverageMetric:
+    """Counts, per tracked part, the frames in which any camera sees it (ground truth from the sim world)."""
+
+    def __init__(self, node: Node, n_parts: int, min_pixels: int) -> None:
+        self.observed = np.zeros(n_parts, np.int64)
+        self.frames = 0
+        self.min_pixels = min_pixels
+        self.cpe_t: list[float] = []
+        self.cpe: list[float] = []
+        node.subscribe("sim_world", "main", "ground_truth", "cease/ground_truth/v1", self.on_truth)
+        node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
+        self.node = node
+
+    def on_truth(self, msg: Message) -> None:
+        counts = msg.body["counts"]
+        if counts.shape[1] != len(self.observed):
+            raise ValueError(f"counts: {counts.shape[1]} parts, expected {len(self.observed)}")
+        self.observed += (counts >= self.min_pixels).any(axis=0)
+        self.frames += 1
+
+    def on_sces(self, msg: Message) -> None:
+        self.cpe_t.append(msg.stamp_ns * 1e-9)
+        self.cpe.append(float(msg.body["cpe_total"]))
+
+
+def run_coverage(
+    cell: Cell,
+    duration: float,
+    record: Path | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> CoverageRun:
+    """Run the cell for ``duration`` simulated seconds; ``record``: write a rerun recording there."""
+    transport = LockstepTransport()
+    nodes = {}
+    services = {}
+    for name, instance in cell.services():
+        node = Node(transport, "sim", name, instance)
+        services[(name, instance)] = cell.build(name, instance, node)
+        nodes[f"{name}/{instance}"] = node
+    n_parts = len(cell.scenario.people) * len(PARTS)
+    metric = CoverageMetric(Node(transport, "sim", "experiment", "metric"), n_parts, cell.min_pixels)
+    recorder = None
+    if record is not None:
+        from .recording import Recorder
+
+        recorder = Recorder(Node(transport, "sim", "experiment", "recorder"), cell, record)
+    t_wall = time.perf_counter()
+    last = [0.0]
+
+    def advance(t: float) -> None:
+        if progress is not None and t - last[0] >= 0.5:
+            last[0] = t
+            progress(t)
+
+    transport.run_until(duration, advance)
+    wall = time.perf_counter() - t_wall
+    if recorder is not None:
+        recorder.close()
+    frames = max(metric.frames, 1)
+    per_part = metric.observed.reshape(-1, len(PARTS)).mean(axis=0) / frames
+    coverage = {p: round(float(c), 4) for p, c in zip(PARTS, per_part, strict=True)}
+    coverage["Avg"] = round(float(np.mean(per_part)), 4)
+    return CoverageRun(
+        coverage,
+        metric.frames,
+        metric.cpe_t,
+        metric.cpe,
+        wall,
+        duration,
+        {k: n.status.as_dict() for k, n in nodes.items()},
+    )

@@ -1,0 +1,88 @@
+"""Perception (one per rig): depth image + camera pose at capture time → robot self-filter by the arm model →
+per-part measurements, safe-region visibility and a voxel-downsampled obstacle cloud."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from cease_model.arm import ArmModel
+from cease_model.camera import PinholeCamera
+from cease_model.depth_processing import (
+    back_project,
+    part_measurements,
+    self_filter_mask,
+    visible_cells,
+    voxel_downsample,
+)
+from cease_model.rig import RigGeometry
+from cease_model.safe_region import SafeRegionGrid
+from cease_runtime.bus import Message, Node
+
+
+@dataclass(frozen=True)
+class PerceptionParams:
+    rig: str
+    geometry: RigGeometry
+    camera: PinholeCamera
+    min_pixels: int = 20
+    padding_offset: float = 0.03
+    padding_scale: float = 1.0
+    voxel: float = 0.05
+    cloud_every: int = 3
+    d_max: float = 3.0
+    surface_offset: dict[int, float] = field(default_factory=dict)
+
+
+class Perception:
+    def __init__(self, node: Node, params: PerceptionParams, arm: ArmModel, grid: SafeRegionGrid) -> None:
+        self.node, self.p, self.arm, self.grid = node, params, arm, grid
+        self.angles: np.ndarray | None = None
+        self.q: np.ndarray | None = None
+        self.frames = 0
+        node.subscribe("servo_driver", params.rig, "head_angles", "cease/head_angles/v1", self.on_angles)
+        node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state)
+        node.subscribe("sim_world", "*", f"frame/{params.rig}", "cease/frame/v1", self.on_frame)
+
+    def on_angles(self, msg: Message) -> None:
+        self.angles = self.p.geometry.check_states(msg.body["angles"], "angles")
+
+    def on_joint_state(self, msg: Message) -> None:
+        self.q = self.arm.check_configurations(msg.body["q"])[0]
+
+    def on_frame(self, msg: Message) -> None:
+        if self.angles is None or self.q is None:
+            return  # no pose or arm state yet: nothing can be said about this frame
+        p, cam = self.p, self.p.camera
+        depth, labels = msg.body["depth"], msg.body["labels"]
+        if depth.shape != (cam.height, cam.width) or labels.shape != depth.shape:
+            raise ValueError(f"depth: shape {depth.shape}, labels {labels.shape}, expected {(cam.height, cam.width)}")
+        rot, centre = p.geometry.camera_pose(self.angles)
+        robot = self_filter_mask(
+            cam, depth, rot, centre, self.arm.capsule_segments(self.q)[0], p.padding_offset, p.padding_scale
+        )
+        valid = (depth > 0) & ~robot
+        points = back_project(cam, depth, rot, centre, valid)
+        meas = part_measurements(cam, points, depth[valid], labels[valid], centre, p.min_pixels, p.surface_offset)
+        quat = Rotation.from_matrix(rot).as_quat()  # (x, y, z, w)
+        self.node.publish(
+            "observations",
+            "cease/observations/v1",
+            {
+                "rig": p.rig,
+                "ids": meas.ids,
+                "positions": meas.positions,
+                "covariances": meas.covariances,
+                "pixels": meas.pixels,
+                "camera_position": centre,
+                "camera_quaternion": quat,
+            },
+        )
+        cells, free = visible_cells(self.grid, cam, depth, robot, rot, p.d_max)
+        self.node.publish("visibility", "cease/visibility/v1", {"rig": p.rig, "cells": cells, "free_depth": free})
+        self.frames += 1
+        if self.frames % p.cloud_every == 0:
+            cloud = voxel_downsample(points, p.voxel).astype(np.float32)
+            self.node.publish("obstacle_cloud", "cease/obstacle_cloud/v1", {"rig": p.rig, "points": cloud})

@@ -1,0 +1,146 @@
+"""Tracker: fuses every rig's part measurements into SCEs, keeps each rig's safe region, publishes both with
+certainty and the CPE against the arm's plan."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cease_model.arm import ArmModel
+from cease_model.safe_region import SafeRegionGrid, initial_safe_region, t_s
+from cease_model.tracking import TrackState, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
+from cease_runtime.bus import Message, Node, QoS
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    rigs: tuple[str, ...]
+    part_radius: dict[int, float]
+    a_max: float = 5.0
+    v_max: float = 2.0
+    d_max: float = 3.0
+    sigma_v0: float = 0.5
+    sigma_o: float = 0.2
+    sigma_w: float = 0.5
+    r_p: float = 0.1
+    r_o: float = 0.5
+    margin: float = 0.05
+    observed_within: float = 0.1
+    max_position_var: float = 25.0
+    publish_hz: float = 10.0
+    safe_region_hz: float = 15.0
+
+
+class Tracker:
+    def __init__(self, node: Node, params: TrackerParams, arm: ArmModel, grids: dict[str, SafeRegionGrid]) -> None:
+        self.node, self.p, self.arm, self.grids = node, params, arm, grids
+        self.tracks: dict[int, TrackState] = {}
+        self.depth = {rig: initial_safe_region(grids[rig], params.d_max) for rig in params.rigs}
+        self.update = {
+            rig: t_s(self.depth[rig], grids[rig], params.v_max, 1e-3, np.full(grids[rig].size, params.d_max))
+            for rig in params.rigs
+        }
+        self.seen = {rig: np.full(grids[rig].size, np.nan) for rig in params.rigs}
+        self.sr_stamp = 0.0
+        self.plan: tuple[int, float, np.ndarray] | None = None
+        node.subscribe("perception", "*", "observations", "cease/observations/v1", self.on_observations)
+        node.subscribe("perception", "*", "visibility", "cease/visibility/v1", self.on_visibility)
+        node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
+        node.timer(1.0 / params.safe_region_hz, self.evolve_safe_regions)
+        node.timer(1.0 / params.publish_hz, self.publish)
+
+    def _rig(self, name: str) -> str:
+        if name not in self.grids:
+            raise ValueError(f"rig: unknown rig {name!r}")
+        return name
+
+    def on_observations(self, msg: Message) -> None:
+        self._rig(msg.body["rig"])
+        b, t = msg.body, msg.stamp_ns * 1e-9
+        n = len(b["ids"])
+        if not (len(b["positions"]) == len(b["covariances"]) == n):
+            raise ValueError(
+                f"positions: {len(b['positions'])} positions, {len(b['covariances'])} covariances for {n} ids"
+            )
+        for pid, z, r in zip(b["ids"].tolist(), b["positions"], b["covariances"], strict=True):
+            if pid not in self.p.part_radius:
+                raise ValueError(f"ids: unknown part id {pid}")
+            track = self.tracks.get(pid)
+            if track is None:
+                self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
+                continue
+            mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+            mean, cov = kf_update(mean, cov, z, r)
+            self.tracks[pid] = TrackState(mean, cov, t, t)
+
+    def on_visibility(self, msg: Message) -> None:
+        rig = self._rig(msg.body["rig"])
+        cells, free = msg.body["cells"], msg.body["free_depth"]
+        grid = self.grids[rig]
+        if len(cells) != len(free) or (len(cells) and (cells.min() < 0 or cells.max() >= grid.size)):
+            raise ValueError(f"cells: {len(cells)} cells / {len(free)} depths, indices must be in [0, {grid.size})")
+        # the deepest view of each cell since the last update counts
+        self.seen[rig][cells] = np.fmax(self.seen[rig][cells], np.clip(free, 0.0, self.p.d_max))
+
+    def evolve_safe_regions(self) -> None:
+        """``T_s`` for every rig over the time since the last update, with the cells seen meanwhile."""
+        now = self.node.now()
+        dt, self.sr_stamp = max(now - self.sr_stamp, 1e-6), now
+        for rig, grid in self.grids.items():
+            self.update[rig] = t_s(self.depth[rig], grid, self.p.v_max, dt, self.seen[rig])
+            self.depth[rig] = self.update[rig].depth
+            self.seen[rig].fill(np.nan)
+
+    def on_plan(self, msg: Message) -> None:
+        q = self.arm.check_configurations(msg.body["q"])
+        self.plan = (msg.body["t0_ns"], msg.body["dt"], q)
+
+    def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
+        """Tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
+        ids, out = sorted(self.tracks), []
+        for pid in ids:
+            tr = self.tracks[pid]
+            mean, cov = kf_predict(tr.mean, tr.cov, max(now - tr.stamp, 0.0), self.p.a_max)
+            if np.trace(cov[:3, :3]) > 3 * self.p.max_position_var:
+                cov *= 3 * self.p.max_position_var / np.trace(cov[:3, :3])
+            out.append(TrackState(mean, cov, now, tr.last_seen))
+        return ids, out
+
+    def publish(self) -> None:
+        now = self.node.now()
+        for rig, up in self.update.items():
+            self.node.publish(
+                f"safe_region/{rig}",
+                "cease/safe_region/v1",
+                {
+                    "rig": rig,
+                    "depth": up.depth,
+                    "reason": up.reason.astype(np.uint8),
+                    "source": up.source.astype(np.int32),
+                },
+            )
+        ids, tracks = self.predicted(now)
+        radius = np.array([self.p.part_radius[i] for i in ids])
+        sces = tracks_to_sces(tracks, radius, self.p.sigma_o, self.p.sigma_w, self.p.r_p, self.p.r_o)
+        cpe, total = np.zeros(len(ids)), 0.0
+        if self.plan is not None and len(ids):
+            _, dt, q = self.plan
+            observed = np.array([now - tr.last_seen <= self.p.observed_within for tr in tracks])
+            cpe, total = sce_cpe(sces, observed, self.arm.capsule_segments(q), dt, self.p.a_max, self.p.margin)
+        self.node.publish(
+            "sces",
+            "cease/sces/v1",
+            {
+                "ids": np.array(ids, np.int32),
+                "x": sces.x,
+                "o": sces.o,
+                "v": sces.v,
+                "w": sces.w,
+                "cov": sces.cov,
+                "u": sces.u,
+                "radius": sces.radius,
+                "cpe": cpe,
+                "cpe_total": total,
+            },
+        )
