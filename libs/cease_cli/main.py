@@ -6,13 +6,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import bench
+from . import bench, experiment
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cease", description="CEASE on Zenoh: active-sense safety for cobots")
     sub = parser.add_subparsers(dest="command", required=True)
     bench.register(sub)
+    experiment.register(sub)
     return parser
 
 

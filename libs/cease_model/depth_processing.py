@@ -49,16 +49,16 @@ class PartMeasurements:
 
 def part_measurements(
     camera: PinholeCamera,
-    points: np.ndarray,
     depth: np.ndarray,
     labels: np.ndarray,
+    usable: np.ndarray,
+    rotation: np.ndarray,
     centre: np.ndarray,
     min_pixels: int,
     surface_offset: dict[int, float],
     floor_sigma: float = 0.02,
 ) -> PartMeasurements:
-    """One measurement per part label with at least ``min_pixels`` pixels (``points``, ``depth``, ``labels``: the
-    usable pixels, ``(M, 3)``, ``(M,)``, ``(M,)``).
+    """One measurement per part label with at least ``min_pixels`` ``usable`` pixels (images ``(H, W)``).
 
     Position: the centroid of the part's points pushed ``surface_offset[label]`` further along the viewing ray (the
     camera sees the front surface, the SCE is the part's centre). Covariance: the spread of the points over their
@@ -67,9 +67,10 @@ def part_measurements(
     ids = np.array(sorted(surface_offset), dtype=np.int64)
     lookup = np.full(int(max(ids.max(initial=0), labels.max(initial=0))) + 1, -1)
     lookup[ids] = np.arange(len(ids))
-    slot = lookup[labels.astype(np.int64)]
-    keep = slot >= 0
-    slot, p, z = slot[keep], points[keep], depth[keep]
+    slot_image = lookup[labels]
+    keep = usable & (slot_image >= 0)
+    slot, z = slot_image[keep], depth[keep].astype(float)
+    p = back_project(camera, depth, rotation, centre, keep)
     k = len(ids)
     count = np.bincount(slot, minlength=k).astype(float)
     found = count >= max(min_pixels, 2)

@@ -66,6 +66,8 @@ def _box_t(ox, oy, oz, dx, dy, dz, lo, hi):
     return tmin
 
 
+_EMPTY_BOXES = np.zeros((0, 6))
+_EMPTY_LABELS = np.zeros(0, np.int64)
 _NEAR_CLIP = 0.05  # geometry nearer than this to the camera plane is not rendered (a depth camera sees none)
 
 
@@ -113,22 +115,27 @@ def _pixel_box(ax, ay, az, bx, by, bz, r, rot, fx, fy, cx, cy, w, h):
     return j0, j1, i0, i1
 
 
-@numba.njit(cache=True)
-def _render(rays_w, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
+@numba.njit(cache=True, parallel=True)
+def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
     h, w = depth.shape
     ox, oy, oz = origin[0], origin[1], origin[2]
-    for i in range(h):
+    rays_w = np.empty((h, w, 3))
+    best = np.full((h, w), np.inf)
+    for i in numba.prange(h):
         for j in range(w):
-            depth[i, j] = np.inf
+            for k in range(3):
+                rays_w[i, j, k] = (
+                    rot[k, 0] * rays_b[i, j, 0] + rot[k, 1] * rays_b[i, j, 1] + rot[k, 2] * rays_b[i, j, 2]
+                )
             labels[i, j] = 0
     # boxes (few, large): every pixel
     for n in range(boxes.shape[0]):
         lo, hi = boxes[n, 0:3], boxes[n, 3:6]
-        for i in range(h):
+        for i in numba.prange(h):
             for j in range(w):
                 t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], lo, hi)
-                if t < depth[i, j]:
-                    depth[i, j] = t
+                if t < best[i, j]:
+                    best[i, j] = t
                     labels[i, j] = box_labels[n]
     # capsules: only the pixels of their projected bounding box
     for n in range(caps.shape[0]):
@@ -136,20 +143,22 @@ def _render(rays_w, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
         box = _pixel_box(ax - ox, ay - oy, az - oz, bx - ox, by - oy, bz - oz, r, rot, fx, fy, cx, cy, w, h)
         if box[0] > box[1] or box[2] > box[3]:
             continue
-        for i in range(box[2], box[3] + 1):
+        for i in numba.prange(box[2], box[3] + 1):
             for j in range(box[0], box[1] + 1):
                 dx, dy, dz = rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2]
                 t = _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r)
-                if t < depth[i, j]:
-                    depth[i, j] = t
+                if t < best[i, j]:
+                    best[i, j] = t
                     labels[i, j] = cap_labels[n]
     # distance along the unit ray → depth along the optical axis
-    for i in range(h):
+    for i in numba.prange(h):
         for j in range(w):
-            depth[i, j] *= axial[i, j]
-            if depth[i, j] > far:
+            z = best[i, j] * axial[i, j]
+            if z > far:
                 depth[i, j] = 0.0
                 labels[i, j] = 0
+            else:
+                depth[i, j] = z
 
 
 def render_depth(
@@ -167,16 +176,15 @@ def render_depth(
     ``rotation``/``origin``: camera body frame in the world; ``capsules``: ``(C, 7)``; ``boxes``: ``(B, 6)`` rows
     ``(min_xyz, max_xyz)``. Labels are those of the nearest shape hit, 0 for none.
     """
-    rays_w = np.ascontiguousarray(camera.unit_rays @ rotation.T)
-    depth = np.empty((camera.height, camera.width))
-    labels = np.empty((camera.height, camera.width), np.int64)
-    boxes = np.zeros((0, 6)) if boxes is None else np.ascontiguousarray(boxes, dtype=float)
-    box_labels = np.zeros(0, np.int64) if box_labels is None else np.asarray(box_labels, np.int64)
+    depth = np.empty((camera.height, camera.width), np.float32)
+    labels = np.empty((camera.height, camera.width), np.uint16)
+    boxes = _EMPTY_BOXES if boxes is None else np.ascontiguousarray(boxes, dtype=float)
+    box_labels = _EMPTY_LABELS if box_labels is None else np.asarray(box_labels, np.int64)
     _render(
-        rays_w,
+        camera.unit_rays,
         camera.axial,
-        np.ascontiguousarray(origin, dtype=float),
-        np.ascontiguousarray(rotation, dtype=float),
+        np.asarray(origin, dtype=float),
+        np.asarray(rotation, dtype=float),
         camera.fx,
         camera.fy,
         camera.cx,
@@ -189,4 +197,4 @@ def render_depth(
         depth,
         labels,
     )
-    return depth.astype(np.float32), labels.astype(np.uint16)
+    return depth, labels

@@ -8,6 +8,7 @@ registry validates with jsonschema; a test cross-checks both on the same bad inp
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable
@@ -26,6 +27,11 @@ class FieldError(ValueError):
         self.field, self.reason = field, reason
 
 
+@functools.cache
+def _dtype(text: str) -> np.dtype:
+    return np.dtype(text)
+
+
 def _array_check(name: str, spec: dict[str, Any]) -> Check:
     dtypes = {np.dtype(d).str for d in spec.get("dtype", [])}
     shape = spec.get("shape")
@@ -36,7 +42,7 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
         if not isinstance(value, dict) or value.keys() != ARRAY_KEYS:
             raise FieldError(name, "expected an array map {dtype, shape, data}")
         try:
-            dtype = np.dtype(value["dtype"])
+            dtype = _dtype(value["dtype"])
             dims = [int(s) for s in value["shape"]]
         except (TypeError, ValueError) as exc:
             raise FieldError(name, f"bad array: {exc}") from None

@@ -64,8 +64,7 @@ class Perception:
             cam, depth, rot, centre, self.arm.capsule_segments(self.q)[0], p.padding_offset, p.padding_scale
         )
         valid = (depth > 0) & ~robot
-        points = back_project(cam, depth, rot, centre, valid)
-        meas = part_measurements(cam, points, depth[valid], labels[valid], centre, p.min_pixels, p.surface_offset)
+        meas = part_measurements(cam, depth, labels, valid, rot, centre, p.min_pixels, p.surface_offset)
         quat = Rotation.from_matrix(rot).as_quat()  # (x, y, z, w)
         self.node.publish(
             "observations",
@@ -84,5 +83,5 @@ class Perception:
         self.node.publish("visibility", "cease/visibility/v1", {"rig": p.rig, "cells": cells, "free_depth": free})
         self.frames += 1
         if self.frames % p.cloud_every == 0:
-            cloud = voxel_downsample(points, p.voxel).astype(np.float32)
+            cloud = voxel_downsample(back_project(cam, depth, rot, centre, valid), p.voxel).astype(np.float32)
             self.node.publish("obstacle_cloud", "cease/obstacle_cloud/v1", {"rig": p.rig, "points": cloud})

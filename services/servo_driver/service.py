@@ -14,7 +14,7 @@ from .head import PanTiltHead
 @dataclass(frozen=True)
 class ServoDriverParams:
     rig: str
-    rate_hz: float = 100.0
+    rate_hz: float = 50.0
     publish_hz: float = 50.0
 
 

@@ -1,0 +1,100 @@
+"""``cease experiment coverage``: the paper's temporal-coverage experiment (Table I) on the in-process bus."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cease_model.policies import POLICY_NAMES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    exp = sub.add_parser("experiment", help="run one of the paper's experiments in simulation")
+    kinds = exp.add_subparsers(dest="experiment", required=True)
+    cov = kinds.add_parser("coverage", help="temporal coverage of the five body parts (paper Table I)")
+    cov.add_argument("--scenario", default="exp1", help="exp1, exp2 or a path to a scenario TOML file")
+    cov.add_argument("--policies", default="fixed,tcp,cease", help="comma-separated: fixed, tcp, cease")
+    cov.add_argument("--seed", type=int, default=0)
+    cov.add_argument("--out", type=Path, default=Path("out"))
+    cov.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    cov.add_argument("--no-record", action="store_true", help="skip the rerun recordings")
+    cov.set_defaults(run=run_coverage_command)
+
+
+def _policies(text: str) -> list[str]:
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    bad = [p for p in names if p not in POLICY_NAMES]
+    if bad or not names:
+        raise ValueError(
+            f"--policies: unknown {', '.join(bad) or '(none)'}; expected some of {', '.join(POLICY_NAMES)}"
+        )
+    return names
+
+
+def _progress(policy: str, duration: float):
+    def show(t: float) -> None:
+        done = int(30 * t / duration)
+        sys.stderr.write(f"\r  {policy:6s} [{'#' * done}{'.' * (30 - done)}] {t:5.1f}/{duration:.0f} s")
+        sys.stderr.flush()
+
+    return show
+
+
+def table(scenario: str, results: dict[str, dict[str, float]]) -> str:
+    """The results in the layout of the paper's Table I."""
+    from cease_sim.human import PARTS
+
+    cols = [*PARTS, "Avg"]
+    lines = [f"{'Scenario':10s} {'Method':8s} " + " ".join(f"{c:>6s}" for c in cols)]
+    for k, (policy, cov) in enumerate(results.items()):
+        lines.append(f"{scenario if k == 0 else '':10s} {policy:8s} " + " ".join(f"{cov[c]:6.3f}" for c in cols))
+    return "\n".join(lines)
+
+
+def run_coverage_command(args: argparse.Namespace) -> int:
+    from cease_sim.cell import Cell
+    from cease_sim.coverage import run_coverage
+    from cease_sim.plots import coverage_bars, cpe_over_time
+    from cease_sim.scenario import load_scenario
+
+    policies = _policies(args.policies)
+    scenario = load_scenario(args.scenario)
+    duration = scenario.duration if args.duration is None else args.duration
+    if not 0 < duration <= 36000:
+        raise ValueError(f"--duration: must be in (0, 36000] s, got {duration}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results, rtf, series = {}, {}, {}
+    print(f"scenario {scenario.name} ({scenario.source}), seed {args.seed}, {duration:g} s simulated")
+    for policy in policies:
+        cell = Cell(scenario, policy=policy, seed=args.seed)
+        record = None if args.no_record else args.out / f"{policy}.rrd"
+        run = run_coverage(cell, duration, record, _progress(policy, duration))
+        sys.stderr.write(f"\r  {policy:6s} done: Avg {run.coverage['Avg']:.3f}, {run.realtime_factor:.1f}× real time\n")
+        results[policy], rtf[policy] = run.coverage, round(run.realtime_factor, 2)
+        series[policy] = (run.cpe_t, run.cpe)
+        if policy == "fixed":
+            states = cell.coos.rigs[0].aim(cell.fixed_point), cell.coos.rigs[1].aim(cell.fixed_point)
+            print(
+                f"  fixed: aims at the working-volume centre {cell.fixed_point.round(3).tolist()} m, vision states "
+                + ", ".join(
+                    f"{n} ({s[0] * 57.2958:.1f}°, {s[1] * 57.2958:.1f}°)"
+                    for n, s in zip(cell.rig_names, states, strict=False)
+                )
+            )
+    print(table(scenario.name, results))
+    print("real-time factor: " + ", ".join(f"{p} {v:.1f}×" for p, v in rtf.items()))
+    out = {
+        "scenario": scenario.name,
+        "seed": args.seed,
+        "duration_s": duration,
+        "realtime_factor": rtf,
+        "results": results,
+    }
+    (args.out / "coverage.json").write_text(json.dumps(out, indent=2) + "\n")
+    coverage_bars(results, f"Temporal coverage, {scenario.name}", args.out / "coverage.png")
+    cpe_over_time(series, f"CPE over time, {scenario.name}", args.out / "cpe.png")
+    written = ["coverage.json", "coverage.png", "cpe.png"] + ([] if args.no_record else [f"{p}.rrd" for p in policies])
+    print("wrote " + ", ".join(str(args.out / w) for w in written))
+    return 0
