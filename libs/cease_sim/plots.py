@@ -7,10 +7,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .human import PARTS  # noqa: E402
+from .human import PARTS
 
 
 def coverage_bars(results: dict[str, dict[str, float]], title: str, path: Path) -> None:
