@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+
+from cease_sim.scenario import SCENARIO_DIR, load_scenario
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return str(path)
+
+
+BASE = (SCENARIO_DIR / "exp1.toml").read_text()
+
+
+@pytest.mark.parametrize("name", ["exp1", "exp2"])
+def test_shipped_scenarios_load(name):
+    sc = load_scenario(name)
+    assert sc.name == name and len(sc.rigs) == 2 and len(sc.people) == 1
+    caps, labels = sc.shapes(1.0)
+    assert set(labels) == {1, 2, 3, 4, 5}
+    assert np.isfinite(caps).all()
+
+
+def test_exp2_sways_sideways_and_exp1_does_not():
+    body1 = [load_scenario("exp1").shapes(t)[0][0, 1] for t in (0.0, 2.0, 4.0)]
+    body2 = [load_scenario("exp2").shapes(t)[0][0, 1] for t in (0.0, 2.0, 4.0)]
+    assert np.ptp(body1) == 0.0
+    assert np.ptp(body2) > 0.4
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (("width = 160", "width = 64"), "camera.width"),
+        (("rate_hz = 30.0", 'rate_hz = "fast"'), "camera.rate_hz"),
+        (("yaw_deg = 180.0", "yaw_dog = 180.0"), "people.0"),
+        (("period = 3.0, phase_deg = 0.0", "period = -3.0, phase_deg = 0.0"), "people.0.right_arm.shoulder"),
+        (("times = [0.0, 2.0, 2.5, 4.5, 5.0]", "times = [0.0, 2.0, 1.5, 4.5, 5.0]"), "arm.times"),
+        (("initial_deg = [0.0, 10.0]", "initial_deg = [0.0, 100.0]"), "rigs.0.initial_deg"),
+        (("max = [0.80, 1.0, 0.0]", "max = [-0.80, 1.0, 0.0]"), "boxes.0.max"),
+    ],
+)
+def test_bad_scenarios_name_the_field(tmp_path, edit, field):
+    old, new = edit
+    assert old in BASE
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        load_scenario(_write(tmp_path, BASE.replace(old, new, 1)))
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ValueError, match="scenario: no file"):
+        load_scenario("no_such_scenario")
+    with pytest.raises(ValueError, match="not TOML"):
+        load_scenario(_write(tmp_path, "name = [unclosed"))
