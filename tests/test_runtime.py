@@ -106,7 +106,7 @@ def test_malformed_message_is_rejected_and_counted_and_the_service_goes_on():
     wrong = encode(Envelope("cease/arm_plan/v1", 3, 0, "tx/main", {}))
     for payload in (b"garbage", nan, wrong, good):
         tr.put(key, payload, None)
-    tr.run_until(0.0)
+    tr.run_until(1e-3)
     assert len(got) == 1 and got[0].seq == 1
     status = rx.status.as_dict()
     assert status["received"] == 4 and status["rejected_total"] == 3
@@ -123,7 +123,7 @@ def test_handler_value_error_is_a_rejection_not_a_crash():
     rx.subscribe("tx", "main", "joint_state", "cease/joint_state/v1", handler)
     tx = Node(tr, "t", "tx", "main")
     tx.publish("joint_state", "cease/joint_state/v1", {"q": np.zeros(6), "qd": np.zeros(6)})
-    tr.run_until(0.0)
+    tr.run_until(1e-3)
     assert rx.status.rejected == {"handler": 1}
 
 

@@ -21,6 +21,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     cov.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
     cov.add_argument("--no-record", action="store_true", help="skip the rerun recordings")
     cov.set_defaults(run=run_coverage_command)
+    sweep = kinds.add_parser("sweep", help="CEASE coverage over a grid of parameters (the documented tuning)")
+    sweep.add_argument("--scenarios", default="exp1,exp2")
+    sweep.add_argument("--seed", type=int, default=0)
+    sweep.add_argument("--duration", type=float, default=15.0)
+    sweep.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2",
+        help="a Cell field (scheduler_hz, min_pixels) or CoosParams field (gamma, alpha, smooth_sigma, a_max, ...)",
+    )
+    sweep.add_argument("--out", type=Path, default=Path("out"))
+    sweep.set_defaults(run=run_sweep_command)
 
 
 def _policies(text: str) -> list[str]:
@@ -97,4 +110,46 @@ def run_coverage_command(args: argparse.Namespace) -> int:
     cpe_over_time(series, f"CPE over time, {scenario.name}", args.out / "cpe.png")
     written = ["coverage.json", "coverage.png", "cpe.png"] + ([] if args.no_record else [f"{p}.rrd" for p in policies])
     print("wrote " + ", ".join(str(args.out / w) for w in written))
+    return 0
+
+
+def _grid(specs: list[str]) -> list[dict[str, float]]:
+    import itertools
+
+    from cease_model.coos import CoosParams
+    from cease_sim.cell import Cell
+
+    axes = []
+    for spec in specs:
+        name, _, values = spec.partition("=")
+        if name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
+            raise ValueError(f"--param: unknown parameter {name!r}")
+        try:
+            axes.append([(name, float(v)) for v in values.split(",")])
+        except ValueError:
+            raise ValueError(f"--param {name}: values must be numbers, got {values!r}") from None
+    return [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from cease_model.coos import CoosParams
+    from cease_sim.cell import Cell
+    from cease_sim.coverage import run_coverage
+    from cease_sim.scenario import load_scenario
+
+    scenarios = [load_scenario(s) for s in args.scenarios.split(",")]
+    rows = []
+    for setting in _grid(args.param):
+        coos = replace(CoosParams(), **{k: v for k, v in setting.items() if k in CoosParams.__dataclass_fields__})
+        cell_kw = {k: type(getattr(Cell, k, v))(v) for k, v in setting.items() if k in Cell.__dataclass_fields__}
+        avgs = {}
+        for sc in scenarios:
+            cell = Cell(sc, policy="cease", seed=args.seed, coos_params=coos, **cell_kw)
+            avgs[sc.name] = run_coverage(cell, args.duration).coverage["Avg"]
+        rows.append({"params": setting, "avg": avgs})
+        print(f"{setting}: " + ", ".join(f"{k} {v:.3f}" for k, v in avgs.items()), flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "sweep.json").write_text(json.dumps({"seed": args.seed, "duration_s": args.duration, "rows": rows}, indent=2))
     return 0

@@ -45,24 +45,25 @@ class LockstepTransport:
         self._match_cache.clear()
 
     def every(self, period_s: float, callback: Callable[[], None], phase_s: float = 0.0) -> None:
-        period = round(period_s * 1e9)
-        if period <= 0:
+        """Call ``callback`` at ``start + k · period`` (each instant rounded on its own: no drift)."""
+        if not period_s > 0:
             raise ValueError(f"timer period: must be > 0, got {period_s}")
-
-        def tick(t: int) -> None:
-            callback()
-            self.at(t + period, lambda: tick(t + period))
-
         start = self._now + round(phase_s * 1e9)
-        self.at(start, lambda: tick(start))
+
+        def tick(k: int) -> None:
+            callback()
+            self.at(start + round((k + 1) * period_s * 1e9), lambda: tick(k + 1))
+
+        self.at(start, lambda: tick(0))
 
     def declare_alive(self, service: str, instance: str) -> None:
         self.alive.add(f"{service}/{instance}")
 
     def run_until(self, t_end_s: float, on_advance: Callable[[float], None] | None = None) -> None:
-        """Process events until the clock passes ``t_end_s``; ``on_advance(t)`` after each event."""
+        """Process the events before ``t_end_s`` (so a 30 Hz timer fires 30 times in 1 s); ``on_advance(t)`` after
+        each. The clock then stands at ``t_end_s``, and a later call goes on from there."""
         t_end = round(t_end_s * 1e9)
-        while self._queue and self._queue[0][0] <= t_end:
+        while self._queue and self._queue[0][0] < t_end:
             t, _, callback = heapq.heappop(self._queue)
             self._now = t
             callback()
