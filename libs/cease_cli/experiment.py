@@ -151,5 +151,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         rows.append({"params": setting, "avg": avgs})
         print(f"{setting}: " + ", ".join(f"{k} {v:.3f}" for k, v in avgs.items()), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "sweep.json").write_text(json.dumps({"seed": args.seed, "duration_s": args.duration, "rows": rows}, indent=2))
+    (args.out / "sweep.json").write_text(
+        json.dumps({"seed": args.seed, "duration_s": args.duration, "rows": rows}, indent=2)
+    )
     return 0

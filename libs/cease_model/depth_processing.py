@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .camera import PinholeCamera
@@ -39,6 +40,32 @@ def self_filter_mask(
     return (arm_depth > 0) & (depth > 0) & (depth >= arm_depth)
 
 
+@numba.njit(cache=True)
+def _accumulate_parts(depth, labels, usable, rays, rot, centre, lookup, count, s1, s2, sz):  # pragma: no cover
+    """Per part slot: pixel count, Σp, Σppᵀ and Σz of the usable pixels' world points (one pass)."""
+    h, w = depth.shape
+    for i in range(h):
+        for j in range(w):
+            lab = labels[i, j]
+            if not usable[i, j] or lab >= len(lookup):
+                continue
+            k = lookup[lab]
+            if k < 0:
+                continue
+            z = depth[i, j]
+            p = np.empty(3)
+            for a in range(3):
+                p[a] = centre[a] + z * (
+                    rot[a, 0] * rays[i, j, 0] + rot[a, 1] * rays[i, j, 1] + rot[a, 2] * rays[i, j, 2]
+                )
+            count[k] += 1.0
+            sz[k] += z
+            for a in range(3):
+                s1[k, a] += p[a]
+                for b in range(3):
+                    s2[k, a, b] += p[a] * p[b]
+
+
 @dataclass(frozen=True)
 class PartMeasurements:
     ids: np.ndarray
@@ -67,23 +94,14 @@ def part_measurements(
     ids = np.array(sorted(surface_offset), dtype=np.int64)
     lookup = np.full(int(max(ids.max(initial=0), labels.max(initial=0))) + 1, -1)
     lookup[ids] = np.arange(len(ids))
-    slot_image = lookup[labels]
-    keep = usable & (slot_image >= 0)
-    slot, z = slot_image[keep], depth[keep].astype(float)
-    p = back_project(camera, depth, rotation, centre, keep)
     k = len(ids)
-    count = np.bincount(slot, minlength=k).astype(float)
+    count, s1, s2, sz = np.zeros(k), np.zeros((k, 3)), np.zeros((k, 3, 3)), np.zeros(k)
+    _accumulate_parts(depth, labels, usable, camera.rays, rotation, centre, lookup, count, s1, s2, sz)
     found = count >= max(min_pixels, 2)
     n = np.maximum(count, 1.0)
-    mean = np.stack([np.bincount(slot, p[:, a], k) for a in range(3)], axis=1) / n[:, None]
-    second = (
-        np.stack(
-            [np.stack([np.bincount(slot, p[:, a] * p[:, b], k) for b in range(3)], axis=1) for a in range(3)], axis=1
-        )
-        / n[:, None, None]
-    )
-    spread = (second - mean[:, :, None] * mean[:, None, :]) / n[:, None, None]
-    z_mean = np.bincount(slot, z, k) / n
+    mean = s1 / n[:, None]
+    spread = (s2 / n[:, None, None] - mean[:, :, None] * mean[:, None, :]) / n[:, None, None]
+    z_mean = sz / n
     ray = mean - centre
     ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
     sigma_z = camera.depth_noise_sigma(z_mean)
