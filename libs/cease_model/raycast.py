@@ -115,13 +115,13 @@ def _pixel_box(ax, ay, az, bx, by, bz, r, rot, fx, fy, cx, cy, w, h):
     return j0, j1, i0, i1
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
     h, w = depth.shape
     ox, oy, oz = origin[0], origin[1], origin[2]
     rays_w = np.empty((h, w, 3))
     best = np.full((h, w), np.inf)
-    for i in numba.prange(h):
+    for i in range(h):
         for j in range(w):
             for k in range(3):
                 rays_w[i, j, k] = (
@@ -131,7 +131,7 @@ def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
     # boxes (few, large): every pixel
     for n in range(boxes.shape[0]):
         lo, hi = boxes[n, 0:3], boxes[n, 3:6]
-        for i in numba.prange(h):
+        for i in range(h):
             for j in range(w):
                 t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], lo, hi)
                 if t < best[i, j]:
@@ -143,7 +143,7 @@ def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
         box = _pixel_box(ax - ox, ay - oy, az - oz, bx - ox, by - oy, bz - oz, r, rot, fx, fy, cx, cy, w, h)
         if box[0] > box[1] or box[2] > box[3]:
             continue
-        for i in numba.prange(box[2], box[3] + 1):
+        for i in range(box[2], box[3] + 1):
             for j in range(box[0], box[1] + 1):
                 dx, dy, dz = rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2]
                 t = _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r)
@@ -151,7 +151,7 @@ def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
                     best[i, j] = t
                     labels[i, j] = cap_labels[n]
     # distance along the unit ray → depth along the optical axis
-    for i in numba.prange(h):
+    for i in range(h):
         for j in range(w):
             z = best[i, j] * axial[i, j]
             if z > far:
