@@ -33,6 +33,14 @@ class CeasePolicy:
         return self.coos.plan(inp)
 
 
+def _scored(coos: Coos, inp: PlanningInput, states: np.ndarray, score: bool) -> VisionPlan:
+    """A baseline's plan, scored with the COOS objective when ``score`` (else objective NaN, CPE zeros)."""
+    if score:
+        return coos.evaluate(inp, states)
+    times = coos.params.dt * np.arange(coos.params.steps + 1)
+    return VisionPlan(times, states, float("nan"), np.zeros(coos.params.steps), 0, 0)
+
+
 @dataclass(frozen=True)
 class FixedPolicy:
     """Baseline ``fixed``: a constant vision state per rig ``(R, 2)``."""
@@ -40,6 +48,7 @@ class FixedPolicy:
     coos: Coos
     states: np.ndarray
     name: str = "fixed"
+    score: bool = True
 
     def __post_init__(self) -> None:
         states = as_finite("fixed.states", self.states, (len(self.coos.rigs), 2))
@@ -48,13 +57,14 @@ class FixedPolicy:
         object.__setattr__(self, "states", states)
 
     @staticmethod
-    def aimed_at(coos: Coos, point: np.ndarray) -> FixedPolicy:
+    def aimed_at(coos: Coos, point: np.ndarray, score: bool = True) -> FixedPolicy:
         """Every rig aimed at one world point (e.g. the centre of the arm's working volume)."""
-        return FixedPolicy(coos, np.stack([rig.aim(as_finite("fixed.point", point, (3,))) for rig in coos.rigs]))
+        states = np.stack([rig.aim(as_finite("fixed.point", point, (3,))) for rig in coos.rigs])
+        return FixedPolicy(coos, states, score=score)
 
     def plan(self, inp: PlanningInput) -> VisionPlan:
         n = self.coos.params.steps
-        return self.coos.evaluate(inp, np.repeat(self.states[:, None, :], n + 1, axis=1))
+        return _scored(self.coos, inp, np.repeat(self.states[:, None, :], n + 1, axis=1), self.score)
 
 
 @dataclass(frozen=True)
@@ -63,6 +73,7 @@ class TcpPolicy:
 
     coos: Coos
     name: str = "tcp"
+    score: bool = True
 
     def plan(self, inp: PlanningInput) -> VisionPlan:
         p = self.coos.params
@@ -72,7 +83,7 @@ class TcpPolicy:
                 for r, rig in enumerate(self.coos.rigs)
             ]
         )
-        return self.coos.evaluate(inp, states)
+        return _scored(self.coos, inp, states, self.score)
 
 
 POLICY_NAMES = ("cease", "tcp", "fixed")
@@ -84,14 +95,15 @@ def working_volume_centre(arm_caps: np.ndarray) -> np.ndarray:
     return caps[..., 0:6].reshape(-1, 3).mean(axis=0)
 
 
-def make_policy(name: str, coos: Coos, fixed_point: np.ndarray | None = None) -> Policy:
-    """The policy called ``name`` (one of :data:`POLICY_NAMES`); ``fixed`` needs ``fixed_point`` to aim at."""
+def make_policy(name: str, coos: Coos, fixed_point: np.ndarray | None = None, score: bool = True) -> Policy:
+    """The policy called ``name`` (one of :data:`POLICY_NAMES`); ``fixed`` needs ``fixed_point`` to aim at.
+    ``score=False`` spares the baselines the COOS objective (a scheduler only needs their trajectories)."""
     if name == "cease":
         return CeasePolicy(coos)
     if name == "tcp":
-        return TcpPolicy(coos)
+        return TcpPolicy(coos, score=score)
     if name == "fixed":
         if fixed_point is None:
             raise ValueError("fixed_point: the fixed policy needs a point to aim at")
-        return FixedPolicy.aimed_at(coos, fixed_point)
+        return FixedPolicy.aimed_at(coos, fixed_point, score=score)
     raise ValueError(f"policy: unknown name {name!r}; expected one of {', '.join(POLICY_NAMES)}")

@@ -24,6 +24,9 @@ from .head import SimulatedHead
 from .human import PART_RADIUS, PARTS, part_label
 from .scenario import Scenario
 
+# COOS parameters of the simulated cell, chosen by `cease experiment sweep` (README, "Parameters"): a_max and r_p
+TUNED_COOS = CoosParams(a_max=2.0, r_p=0.2)
+
 # perception: the SCE is the part's centre, the camera sees its front surface (about this much nearer)
 SURFACE_OFFSET = {"Body": 0.12, "RA": 0.035, "RH": 0.035, "LA": 0.035, "LH": 0.035}
 
@@ -35,9 +38,9 @@ class Cell:
     scenario: Scenario
     policy: str = "cease"
     seed: int = 0
-    coos_params: CoosParams = field(default_factory=CoosParams)
+    coos_params: CoosParams = TUNED_COOS
     min_pixels: int = 20
-    scheduler_hz: float = 5.0
+    scheduler_hz: float = 10.0
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property

@@ -26,7 +26,7 @@ class SchedulerParams:
 class Scheduler:
     def __init__(self, node: Node, params: SchedulerParams, arm: ArmModel, coos: Coos) -> None:
         self.node, self.p, self.arm, self.coos = node, params, arm, coos
-        self.policy = make_policy(params.policy, coos, params.fixed_point)
+        self.policy = make_policy(params.policy, coos, params.fixed_point, score=False)
         self.sces = SCEs.empty()
         self.regions: dict[str, SafeRegionUpdate] = {}
         self.angles: dict[str, np.ndarray] = {}
