@@ -66,7 +66,7 @@ class Transport(Protocol):
 
     def now_ns(self) -> int: ...
 
-    def put(self, key: str, payload: bytes, qos: QoS) -> None: ...
+    def put(self, key: str, payload: bytes, qos: QoS, schema: str = "") -> None: ...
 
     def listen(self, pattern: str, deliver: Callable[[str, bytes], None], qos: QoS) -> None: ...
 
@@ -111,6 +111,9 @@ class Node:
         self._seq = 0
         self.src = f"{service}/{instance}"
         transport.declare_alive(service, instance)
+        serve = getattr(transport, "serve_status", None)
+        if serve is not None:
+            serve(self.key("@status"), self.status.as_dict)
 
     def now_ns(self) -> int:
         return self.transport.now_ns()
@@ -127,7 +130,7 @@ class Node:
         payload = encode(Envelope(schema, self._seq + 1, self.now_ns(), self.src, body))
         self.registry.check(schema, decode(payload).body)
         self._seq += 1
-        self.transport.put(self.key(topic), payload, qos)
+        self.transport.put(self.key(topic), payload, qos, schema)
         self.status.published += 1
 
     def subscribe(

@@ -31,7 +31,7 @@ class LockstepTransport:
     def at(self, t_ns: int, callback: Callable[[], None]) -> None:
         heapq.heappush(self._queue, (max(t_ns, self._now), next(self._order), callback))
 
-    def put(self, key: str, payload: bytes, qos: QoS) -> None:
+    def put(self, key: str, payload: bytes, qos: QoS, schema: str = "") -> None:
         self.puts += 1
         listeners = self._match_cache.get(key)
         if listeners is None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
@@ -41,6 +42,7 @@ class Cell:
     coos_params: CoosParams = TUNED_COOS
     min_pixels: int = 20
     scheduler_hz: float = 10.0
+    out: Path = Path("out")
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -95,6 +97,15 @@ class Cell:
         if name == "scheduler":
             params = SchedulerParams(self.rig_names, self.policy, self.scheduler_hz, self.fixed_point)
             return Scheduler(node, params, self.arm, self.coos)
+        if name == "metric":
+            from .coverage import CoverageMetric
+
+            return CoverageMetric(node, len(sc.people) * len(PARTS), self.min_pixels, self.out / "metric.json")
+        if name == "recorder":
+            from .recording import Recorder
+
+            self.out.mkdir(parents=True, exist_ok=True)
+            return Recorder(node, self, self.out / f"{self.policy}.rrd")
         raise ValueError(f"service: unknown service {name!r} / instance {instance!r}")
 
     def services(self) -> list[tuple[str, str]]:

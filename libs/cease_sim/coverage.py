@@ -7,6 +7,7 @@ frames; Avg = mean over the five parts.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -39,9 +40,11 @@ class CoverageRun:
 
 
 class CoverageMetric:
-    """Counts, per tracked part, the frames in which any camera sees it (ground truth from the sim world)."""
+    """Counts, per tracked part, the frames in which any camera sees it (ground truth from the sim world).
+    With ``out``, :meth:`close` writes the summary there as JSON (the metric service of a deployment)."""
 
-    def __init__(self, node: Node, n_parts: int, min_pixels: int) -> None:
+    def __init__(self, node: Node, n_parts: int, min_pixels: int, out: Path | None = None) -> None:
+        self.out = out
         self.observed = np.zeros(n_parts, np.int64)
         self.frames = 0
         self.min_pixels = min_pixels
@@ -61,6 +64,19 @@ class CoverageMetric:
     def on_sces(self, msg: Message) -> None:
         self.cpe_t.append(msg.stamp_ns * 1e-9)
         self.cpe.append(float(msg.body["cpe_total"]))
+
+    def coverage(self) -> dict[str, float]:
+        """Coverage per part (averaged over people) and Avg."""
+        per_part = self.observed.reshape(-1, len(PARTS)).mean(axis=0) / max(self.frames, 1)
+        result = {p: round(float(c), 4) for p, c in zip(PARTS, per_part, strict=True)}
+        result["Avg"] = round(float(np.mean(per_part)), 4)
+        return result
+
+    def close(self) -> None:
+        if self.out is not None:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            summary = {"coverage": self.coverage(), "frames": self.frames, "cpe_t": self.cpe_t, "cpe": self.cpe}
+            self.out.write_text(json.dumps(summary) + "\n")
 
 
 def run_coverage(
@@ -96,12 +112,8 @@ def run_coverage(
     wall = time.perf_counter() - t_wall
     if recorder is not None:
         recorder.close()
-    frames = max(metric.frames, 1)
-    per_part = metric.observed.reshape(-1, len(PARTS)).mean(axis=0) / frames
-    coverage = {p: round(float(c), 4) for p, c in zip(PARTS, per_part, strict=True)}
-    coverage["Avg"] = round(float(np.mean(per_part)), 4)
     return CoverageRun(
-        coverage,
+        metric.coverage(),
         metric.frames,
         metric.cpe_t,
         metric.cpe,

@@ -1,0 +1,229 @@
+"""Commands of a deployment on Zenoh: ``router``, ``service``, ``launch``, ``echo``, ``monitor``, ``demo``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+
+DEPLOY_DIR = Path(__file__).resolve().parents[2] / "deploy"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    router = sub.add_parser("router", help="a Zenoh router for this host")
+    router.add_argument("--config", type=Path, required=True, help="router json5 (e.g. deploy/zenoh/router-*.json5)")
+    router.set_defaults(run=run_router)
+
+    service = sub.add_parser("service", help="one service in the foreground")
+    service.add_argument("name")
+    _deploy_args(service)
+    service.add_argument("--instance", default="main")
+    service.add_argument(
+        "--t0-ns", type=int, default=None, help="the cell's time origin (wall clock, ns); default: from the launcher"
+    )
+    service.set_defaults(run=run_service)
+
+    launch = sub.add_parser("launch", help="the router and services of a host, supervised")
+    launch.add_argument("deploy", type=Path)
+    launch.add_argument("--host", default=None)
+    launch.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    launch.set_defaults(run=run_launch)
+
+    echo = sub.add_parser("echo", help="print decoded messages on a key")
+    echo.add_argument("key")
+    echo.add_argument("--count", type=int, default=0, help="stop after N messages (0: until interrupted)")
+    echo.add_argument("--session", type=Path, default=DEPLOY_DIR / "zenoh" / "client-localhost.json5")
+    echo.set_defaults(run=run_echo)
+
+    monitor = sub.add_parser("monitor", help="log the cell to rerun (a viewer when a display exists, else a file)")
+    _deploy_args(monitor)
+    monitor.add_argument("--save", type=Path, default=None, help="write this .rrd instead of spawning a viewer")
+    monitor.set_defaults(run=run_monitor)
+
+    demo = sub.add_parser("demo", help="the whole cell on localhost over Zenoh, live status, then the results")
+    demo.add_argument("--policy", default="cease", choices=["cease", "tcp", "fixed"])
+    demo.add_argument("--scenario", default="exp2")
+    demo.add_argument("--duration", type=float, default=30.0)
+    demo.add_argument("--out", type=Path, default=Path("out/demo"))
+    demo.set_defaults(run=run_demo)
+
+
+def _deploy_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, default=DEPLOY_DIR / "localhost.toml", help="deploy file")
+    p.add_argument("--host", default=None)
+    p.add_argument("--scenario", default=None, help="override the deploy file's scenario")
+    p.add_argument("--policy", default=None, choices=["cease", "tcp", "fixed"])
+    p.add_argument("--out", type=Path, default=None, help="override the deploy file's output folder")
+
+
+def run_router(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from cease_runtime.zenoh_transport import install_signal_handlers, load_config
+
+    stop = threading.Event()
+    install_signal_handlers(stop)
+    session = zenoh.open(load_config(args.config))
+    try:
+        stop.wait()
+    finally:
+        session.close()
+    return 0
+
+
+def _cell(args: argparse.Namespace):
+    from cease_runtime.deploy import load_deploy
+    from cease_sim.cell import Cell
+    from cease_sim.scenario import load_scenario
+
+    deploy = load_deploy(args.config)
+    host = deploy.host(args.host)
+    cell = Cell(
+        load_scenario(args.scenario or deploy.scenario),
+        policy=args.policy or deploy.policy,
+        seed=deploy.seed,
+        out=args.out or deploy.out,
+    )
+    return deploy, host, cell
+
+
+def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None) -> int:
+    from cease_runtime.bus import Node
+    from cease_runtime.zenoh_transport import ZenohTransport, install_signal_handlers, load_config
+
+    deploy, host, cell = _cell(args)
+    with ZenohTransport(load_config(host.session), deploy.cell, t0_ns) as transport:
+        install_signal_handlers(transport.stopping)
+        service = cell.build(name, instance, Node(transport, deploy.cell, name, instance))
+        if t0_ns is None and not transport.wait_for_start():
+            return 0 if transport.stopping.is_set() else _no_start(deploy.cell)
+        while time.time_ns() < transport.t0_ns and not transport.stopping.is_set():
+            time.sleep(0.005)
+        transport.spin()
+        close = getattr(service, "close", None)
+        if close is not None:
+            close()
+    return 0
+
+
+def _no_start(cell: str) -> int:
+    print(f"service: no start announcement on cease/{cell}/@start (is `cease launch` running?)", file=sys.stderr)
+    return 3
+
+
+def run_service(args: argparse.Namespace) -> int:
+    return _serve(args, args.name, args.instance, args.t0_ns)
+
+
+def run_monitor(args: argparse.Namespace) -> int:
+    import os
+
+    if args.save is None and not os.environ.get("DISPLAY"):
+        args.save = Path("out/monitor.rrd")
+        print(f"no display: saving to {args.save}")
+    if args.save is not None:
+        args.out = args.save.parent
+        args.policy = args.save.stem if args.save.stem in ("cease", "tcp", "fixed") else args.policy
+    return _serve(args, "recorder", "monitor", time.time_ns())
+
+
+def run_launch(args: argparse.Namespace) -> int:
+    from cease_runtime.deploy import load_deploy
+    from cease_runtime.launcher import Launcher
+    from cease_runtime.zenoh_transport import install_signal_handlers
+
+    deploy = load_deploy(args.deploy)
+    stop = threading.Event()
+    install_signal_handlers(stop)
+    with Launcher(deploy, deploy.host(args.host), []) as launcher:
+        _supervise(launcher, stop, args.duration)
+    return 0
+
+
+def _supervise(launcher, stop: threading.Event, duration: float | None) -> None:
+    if not launcher.wait_alive(stop):
+        print("launch: not every service came up; stopping", file=sys.stderr)
+        return
+    end = None if duration is None else launcher.t0_ns * 1e-9 + duration
+    last_status = 0.0
+    while not stop.is_set() and (end is None or time.time() < end):
+        for event in launcher.supervise():
+            print(event, flush=True)
+        launcher.announce_start()
+        if time.monotonic() - last_status > 2.0:
+            last_status = time.monotonic()
+            t = time.time_ns() - launcher.t0_ns
+            print(f"t = {t * 1e-9:6.1f} s", flush=True)
+            for line in launcher.status_lines():
+                print(line, flush=True)
+        stop.wait(0.2)
+
+
+def run_echo(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from cease_runtime.codec import decode
+    from cease_runtime.zenoh_transport import install_signal_handlers, load_config
+
+    stop = threading.Event()
+    install_signal_handlers(stop)
+    seen = [0]
+
+    def show(sample: zenoh.Sample) -> None:
+        try:
+            env = decode(sample.payload.to_bytes())
+        except ValueError as exc:
+            print(f"{sample.key_expr}: undecodable ({exc})", flush=True)
+            return
+        body = {
+            k: (f"array{v['shape']} {v['dtype']}" if isinstance(v, dict) and "shape" in v else v)
+            for k, v in env.body.items()
+        }
+        print(f"{sample.key_expr} #{env.seq} t={env.stamp_ns * 1e-9:.3f} {env.schema} {body}", flush=True)
+        seen[0] += 1
+        if args.count and seen[0] >= args.count:
+            stop.set()
+
+    session = zenoh.open(load_config(args.session))
+    try:
+        sub = session.declare_subscriber(args.key, show)
+        stop.wait()
+        sub.undeclare()
+    finally:
+        session.close()
+    return 0
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    from cease_runtime.deploy import load_deploy
+    from cease_runtime.launcher import Launcher, wait_for_file
+    from cease_runtime.zenoh_transport import install_signal_handlers
+    from cease_sim.plots import coverage_bars, cpe_over_time
+
+    from .experiment import table
+
+    deploy = load_deploy(DEPLOY_DIR / "localhost.toml")
+    out = args.out.resolve()
+    metric = out / "metric.json"
+    metric.unlink(missing_ok=True)
+    stop = threading.Event()
+    install_signal_handlers(stop)
+    extra = ["--scenario", args.scenario, "--policy", args.policy, "--out", str(out)]
+    print(
+        f"demo: {args.scenario}, policy {args.policy}, {args.duration:g} s in real time, every service its own process"
+    )
+    with Launcher(deploy, deploy.host(None), extra) as launcher:
+        _supervise(launcher, stop, args.duration)
+    if not wait_for_file(metric, 10.0):
+        print("demo: the metric service wrote no results", file=sys.stderr)
+        return 1
+    summary = json.loads(metric.read_text())
+    results = {args.policy: summary["coverage"]}
+    print(table(args.scenario, results))
+    coverage_bars(results, f"Temporal coverage, {args.scenario} (Zenoh, real time)", out / "coverage.png")
+    cpe_over_time({args.policy: (summary["cpe_t"], summary["cpe"])}, f"CPE, {args.scenario}", out / "cpe.png")
+    print("wrote " + ", ".join(str(out / f) for f in (f"{args.policy}.rrd", "coverage.png", "cpe.png", "metric.json")))
+    return 0
