@@ -15,7 +15,7 @@ from pathlib import Path
 import zenoh
 
 from .deploy import Deploy, HostSpec, ServiceSpec
-from .zenoh_transport import load_config, start_key
+from .zenoh_transport import load_config, open_session, start_key
 
 
 def cease_command(*args: str) -> list[str]:
@@ -58,7 +58,7 @@ class Launcher:
         time.sleep(0.5)
         for child in self.children:
             child.start()
-        self.session = zenoh.open(load_config(self.host.session))
+        self.session = open_session(load_config(self.host.session))
 
     def wait_alive(self, stop, timeout: float = 120.0) -> bool:
         """Wait until every service's liveliness token is up, then fix the cell's time origin (0.5 s ahead)."""

@@ -43,13 +43,25 @@ def load_config(path: Path, overrides: dict[str, Any] | None = None) -> zenoh.Co
     return conf
 
 
+def open_session(config: zenoh.Config, timeout: float = 30.0) -> zenoh.Session:
+    """Open a session, retrying while the router it connects to is not up yet (a client needs one to open)."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(config)
+        except zenoh.ZError:
+            if time.monotonic() > end:
+                raise
+            time.sleep(0.2)
+
+
 class ZenohTransport:
     """A :class:`~cease_runtime.bus.Transport` over a Zenoh session."""
 
     def __init__(self, config: zenoh.Config, cell: str, t0_ns: int | None = None) -> None:
         self.cell = cell
         self.t0_ns = time.time_ns() if t0_ns is None else t0_ns
-        self.session = zenoh.open(config)
+        self.session = open_session(config)
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._commands: deque[tuple[Callable[[str, bytes], None], str, bytes]] = deque()
