@@ -77,6 +77,7 @@ class Perception:
                 "pixels": meas.pixels,
                 "camera_position": centre,
                 "camera_quaternion": quat,
+                "frame_stamp_ns": msg.stamp_ns,
             },
         )
         cells, free = visible_cells(self.grid, cam, depth, robot, rot, p.d_max)

@@ -32,6 +32,7 @@ class Scheduler:
         self.angles: dict[str, np.ndarray] = {}
         self.plan: tuple[int, float, np.ndarray] | None = None
         self.last_plan = None
+        self.frame_stamp_ns = -1
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
@@ -47,6 +48,7 @@ class Scheduler:
         b = msg.body
         k = len(b["ids"])
         self.sces = SCEs(b["x"], b["o"], b["v"], b["w"], b["cov"], b["u"], b["radius"], np.zeros(k, bool))
+        self.frame_stamp_ns = b["frame_stamp_ns"]
 
     def on_region(self, msg: Message) -> None:
         r = self._rig(msg.body["rig"])
@@ -94,6 +96,7 @@ class Scheduler:
                     "t0_ns": now,
                     "dt": self.coos.params.dt,
                     "states": plan.states[r],
+                    "frame_stamp_ns": self.frame_stamp_ns,
                 },
                 QoS.COMMAND,
             )

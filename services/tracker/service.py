@@ -44,6 +44,7 @@ class Tracker:
         self.seen = {rig: np.full(grids[rig].size, np.nan) for rig in params.rigs}
         self.sr_stamp = 0.0
         self.plan: tuple[int, float, np.ndarray] | None = None
+        self.frame_stamp_ns = -1  # the newest frame any fused observation came from (latency tracing)
         node.subscribe("perception", "*", "observations", "cease/observations/v1", self.on_observations)
         node.subscribe("perception", "*", "visibility", "cease/visibility/v1", self.on_visibility)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
@@ -58,6 +59,7 @@ class Tracker:
     def on_observations(self, msg: Message) -> None:
         self._rig(msg.body["rig"])
         b, t = msg.body, msg.stamp_ns * 1e-9
+        self.frame_stamp_ns = max(self.frame_stamp_ns, b["frame_stamp_ns"])
         n = len(b["ids"])
         if not (len(b["positions"]) == len(b["covariances"]) == n):
             raise ValueError(
@@ -142,5 +144,6 @@ class Tracker:
                 "radius": sces.radius,
                 "cpe": cpe,
                 "cpe_total": total,
+                "frame_stamp_ns": self.frame_stamp_ns,
             },
         )
