@@ -41,6 +41,7 @@ class Deploy:
     duration: float
     out: Path
     hosts: tuple[HostSpec, ...]
+    clock_host: str
 
     def host(self, name: str | None) -> HostSpec:
         """The host called ``name`` (the only one when ``None``)."""
@@ -90,4 +91,14 @@ def load_deploy(path: Path | str) -> Deploy:
         duration=float(raw.get("duration", 30.0)),
         out=base / raw.get("out", "out"),
         hosts=tuple(hosts),
+        clock_host=_clock_host(raw, path),
     )
+
+
+def _clock_host(raw: dict, path: Path) -> str:
+    """The host whose launcher announces the cell's time origin (default: the first)."""
+    names = [h["name"] for h in raw["hosts"]]
+    name = raw.get("clock_host", names[0])
+    if name not in names:
+        raise ValueError(f"deploy {path}: clock_host: {name!r} is not one of the hosts {names}")
+    return name

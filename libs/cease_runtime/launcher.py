@@ -72,17 +72,36 @@ class Launcher:
                 if r.ok is not None
             }
             if wanted <= alive:
-                self.t0_ns = time.time_ns() + 500_000_000
-                self.announce_start()
-                return True
+                if self.host.name == self.deploy.clock_host:
+                    self.t0_ns = time.time_ns() + 500_000_000
+                    self.announce_start()
+                    return True
+                return self._await_start(stop, end)
             self.supervise()
             time.sleep(0.2)
         return False
 
-    def announce_start(self) -> None:
-        """Publish the time origin (again: a restarted service takes it up and joins at the right time)."""
+    def _await_start(self, stop, end: float) -> bool:
+        """On a host that does not keep the clock: take the time origin the clock host announces."""
         assert self.session is not None
-        self.session.put(start_key(self.deploy.cell), str(self.t0_ns))
+        got: list[int] = []
+        sub = self.session.declare_subscriber(
+            start_key(self.deploy.cell), lambda s: got.append(int(s.payload.to_string()))
+        )
+        while not got and not stop.is_set() and time.monotonic() < end:
+            self.supervise()
+            time.sleep(0.2)
+        sub.undeclare()
+        if got:
+            self.t0_ns = got[-1]
+        return bool(got)
+
+    def announce_start(self) -> None:
+        """Publish the time origin (again and again: a restarted service takes it up and joins at the right time).
+        Only the clock host's launcher does."""
+        assert self.session is not None
+        if self.host.name == self.deploy.clock_host:
+            self.session.put(start_key(self.deploy.cell), str(self.t0_ns))
 
     def supervise(self) -> list[str]:
         """Restart exited children per their policy; returns what happened."""
