@@ -133,7 +133,7 @@ def test_the_loop_closes_across_three_hosts(network, tmp_path):
         )
         assert observations.stdout.count("cease/observations/v1") == 3
     finally:
-        for log, proc in launchers:
+        for _, proc in launchers:
             if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
         for log, proc in launchers:
