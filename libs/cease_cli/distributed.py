@@ -74,7 +74,7 @@ def run_router(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cell(args: argparse.Namespace):
+def _cell(args: argparse.Namespace, **cell_options):
     from cease_runtime.deploy import load_deploy
     from cease_sim.cell import Cell
     from cease_sim.scenario import load_scenario
@@ -86,15 +86,16 @@ def _cell(args: argparse.Namespace):
         policy=args.policy or deploy.policy,
         seed=deploy.seed,
         out=args.out or deploy.out,
+        **cell_options,
     )
     return deploy, host, cell
 
 
-def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None) -> int:
+def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None, **cell_options) -> int:
     from cease_runtime.bus import Node
     from cease_runtime.zenoh_transport import ZenohTransport, install_signal_handlers, load_config
 
-    deploy, host, cell = _cell(args)
+    deploy, host, cell = _cell(args, **cell_options)
     with ZenohTransport(load_config(host.session), deploy.cell, t0_ns) as transport:
         install_signal_handlers(transport.stopping)
         service = cell.build(name, instance, Node(transport, deploy.cell, name, instance))
@@ -124,10 +125,7 @@ def run_monitor(args: argparse.Namespace) -> int:
     if args.save is None and not os.environ.get("DISPLAY"):
         args.save = Path("out/monitor.rrd")
         print(f"no display: saving to {args.save}")
-    if args.save is not None:
-        args.out = args.save.parent
-        args.policy = args.save.stem if args.save.stem in ("cease", "tcp", "fixed") else args.policy
-    return _serve(args, "recorder", "monitor", time.time_ns())
+    return _serve(args, "recorder", "monitor", time.time_ns(), recording=args.save, viewer=args.save is None)
 
 
 def run_launch(args: argparse.Namespace) -> int:

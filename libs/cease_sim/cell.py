@@ -43,6 +43,8 @@ class Cell:
     min_pixels: int = 20
     scheduler_hz: float = 10.0
     out: Path = Path("out")
+    recording: Path | None = None  # the recorder's .rrd (default: out/<policy>.rrd); see `viewer`
+    viewer: bool = False  # the recorder spawns a rerun viewer instead of writing a file
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -104,8 +106,11 @@ class Cell:
         if name == "recorder":
             from .recording import Recorder
 
-            self.out.mkdir(parents=True, exist_ok=True)
-            return Recorder(node, self, self.out / f"{self.policy}.rrd")
+            if self.viewer:
+                return Recorder(node, self, None)
+            path = self.recording or self.out / f"{self.policy}.rrd"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            return Recorder(node, self, path)
         raise ValueError(f"service: unknown service {name!r} / instance {instance!r}")
 
     def services(self) -> list[tuple[str, str]]:

@@ -33,11 +33,15 @@ def _capsules(rec: rr.RecordingStream, path: str, caps: np.ndarray, color: tuple
 class Recorder:
     """Subscribes to the cell's topics and logs them to an ``.rrd`` file (simulated time on timeline ``sim``)."""
 
-    def __init__(self, node: Node, cell: Cell, path: Path, image_every: int = 6, region_every: int = 5) -> None:
+    def __init__(self, node: Node, cell: Cell, path: Path | None, image_every: int = 6, region_every: int = 5) -> None:
+        """``path``: the ``.rrd`` to write; ``None`` spawns a viewer instead."""
         self.node, self.cell, self.image_every, self.region_every = node, cell, image_every, region_every
         sc = cell.scenario
         self.rec = rr.RecordingStream("cease", recording_id=f"{sc.name}-{cell.policy}-{cell.seed}")
-        self.rec.save(str(path))
+        if path is None:
+            self.rec.spawn()
+        else:
+            self.rec.save(str(path))
         cam = sc.camera
         for rig in sc.rigs:
             self.rec.log(
