@@ -27,16 +27,9 @@ def test_same_seed_same_results(exp2):
 
 def test_every_service_runs_and_nothing_is_rejected(exp2):
     run = run_coverage(Cell(exp2, policy="cease", seed=1), 2.0)
-    assert set(run.status) == {
-        "arm_driver/main",
-        "servo_driver/left",
-        "servo_driver/right",
-        "perception/left",
-        "perception/right",
-        "tracker/main",
-        "scheduler/main",
-        "sim_world/main",
-    }
+    from zenoh_helpers import CELL_SERVICES
+
+    assert set(run.status) == set(CELL_SERVICES) - {"metric/main"}  # the metric is the experiment's own node
     for name, status in run.status.items():
         assert status["published"] > 0, name
         assert status["rejected_total"] == 0, (name, status["rejected"])

@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from zenoh_helpers import free_port, pids, write_deploy
+from zenoh_helpers import CELL_SERVICES, free_port, pids, write_deploy
 
 from cease_sim.cell import Cell
 from cease_sim.coverage import run_coverage
@@ -26,17 +26,7 @@ from cease_sim.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 12.0
 TOLERANCE = 0.08
-SERVICES = [
-    "arm_driver/main",
-    "servo_driver/left",
-    "servo_driver/right",
-    "perception/left",
-    "perception/right",
-    "tracker/main",
-    "scheduler/main",
-    "metric/main",
-    "sim_world/main",
-]
+SERVICES = CELL_SERVICES
 
 
 def test_distributed_coverage_matches_the_in_process_run(tmp_path):

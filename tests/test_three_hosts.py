@@ -54,6 +54,30 @@ def network():
         _cleanup()
 
 
+def _echo_on_arm_host(key: str, count: int, timeout: float) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [
+            "ip",
+            "netns",
+            "exec",
+            f"{PREFIX}-arm",
+            sys.executable,
+            "-m",
+            "cease_cli.main",
+            "echo",
+            key,
+            "--count",
+            str(count),
+            "--session",
+            str(ROOT / "deploy" / "zenoh" / "client-arm.json5"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
+
+
 def test_the_loop_closes_across_three_hosts(network, tmp_path):
     launchers = []
     try:
@@ -86,51 +110,11 @@ def test_the_loop_closes_across_three_hosts(network, tmp_path):
                 )
             )
         # on the arm host: servo commands for the left rig, made from frames the left rig's perception processed
-        echo = subprocess.run(
-            [
-                "ip",
-                "netns",
-                "exec",
-                f"{PREFIX}-arm",
-                sys.executable,
-                "-m",
-                "cease_cli.main",
-                "echo",
-                "cease/cell1/scheduler/main/vision_trajectory/left",
-                "--count",
-                "20",
-                "--session",
-                str(ROOT / "deploy" / "zenoh" / "client-arm.json5"),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=240,
-            cwd=ROOT,
-        )
+        echo = _echo_on_arm_host("cease/cell1/scheduler/main/vision_trajectory/left", 20, 240)
         stamps = [int(s) for s in re.findall(r"'frame_stamp_ns': (-?\d+)", echo.stdout)]
         assert len(stamps) == 20, echo.stdout[-2000:] + echo.stderr[-2000:]
         assert stamps[-1] >= 0  # the SCEs behind the last command came from real frames
-        observations = subprocess.run(
-            [
-                "ip",
-                "netns",
-                "exec",
-                f"{PREFIX}-arm",
-                sys.executable,
-                "-m",
-                "cease_cli.main",
-                "echo",
-                "cease/cell1/perception/right/observations",
-                "--count",
-                "3",
-                "--session",
-                str(ROOT / "deploy" / "zenoh" / "client-arm.json5"),
-            ],
-            capture_output=True,
-            text=True,
-            timeout=60,
-            cwd=ROOT,
-        )
+        observations = _echo_on_arm_host("cease/cell1/perception/right/observations", 3, 60)
         assert observations.stdout.count("cease/observations/v1") == 3
     finally:
         for _, proc in launchers:

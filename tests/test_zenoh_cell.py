@@ -10,22 +10,12 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from zenoh_helpers import alive, free_port, pids, status, wait, write_deploy
+from zenoh_helpers import CELL_SERVICES, alive, free_port, pids, status, wait, write_deploy
 
 from cease_runtime.zenoh_transport import open_session
 
 ROOT = Path(__file__).resolve().parents[1]
-SERVICES = [
-    "arm_driver/main",
-    "servo_driver/left",
-    "servo_driver/right",
-    "perception/left",
-    "perception/right",
-    "tracker/main",
-    "scheduler/main",
-    "metric/main",
-    "sim_world/main",
-]
+SERVICES = CELL_SERVICES
 # every key a service subscribes to, with the services that do
 SUBSCRIBED = {
     "arm_driver/main/joint_state": ["sim_world/main", "perception/left", "perception/right"],

@@ -10,6 +10,19 @@ from pathlib import Path
 
 import zenoh
 
+# the processes of a simulated cell (no recorder)
+CELL_SERVICES = [
+    "arm_driver/main",
+    "servo_driver/left",
+    "servo_driver/right",
+    "perception/left",
+    "perception/right",
+    "tracker/main",
+    "scheduler/main",
+    "metric/main",
+    "sim_world/main",
+]
+
 
 def free_port() -> int:
     with socket.socket() as s:
