@@ -28,6 +28,14 @@ class ServoLimits:
         check_positive("servo.accel", self.accel)
 
 
+def braking_speed(dist: np.ndarray, dv: float, dt: float) -> np.ndarray:
+    """Fastest speed from which steps of ``−dv`` per ``dt`` stop within ``dist``: with m whole braking steps the
+    head covers ``dt·((m + 1) v − dv m (m + 1) / 2)``; m from the continuous solution ``v²/2a + v dt/2 = dist``."""
+    d = np.maximum(dist, 0.0)
+    m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
+    return np.minimum((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
+
+
 def servo_step(
     pos: np.ndarray,
     vel: np.ndarray,
@@ -40,21 +48,14 @@ def servo_step(
     """One step of a speed- and acceleration-limited head chasing ``target`` within ``[lower, upper]``.
 
     The velocity aims at the target but never exceeds the servo speed, the speed from which the head can still stop
-    at the target (or before a range limit) decelerating at ``a``, or the change allowed by the acceleration limit.
-    Returns the new ``(pos, vel)``.
+    at the target (or before a range limit) decelerating at ``a`` (:func:`braking_speed`), or the change allowed by
+    the acceleration limit. Returns the new ``(pos, vel)``.
     """
     dv = limits.accel * dt
-
-    def brake(dist: np.ndarray) -> np.ndarray:
-        # Fastest speed from which steps of −a·dt stop within ``dist``: with m whole braking steps the head covers
-        # dt·((m + 1) v − a dt m (m + 1) / 2); m from the continuous solution v²/2a + v dt/2 = dist.
-        d = np.maximum(dist, 0.0)
-        m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
-        return np.minimum((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
-
     err = np.clip(target, lower, upper) - pos
-    want = np.sign(err) * np.minimum(brake(np.abs(err)), limits.speed)
-    want = np.clip(want, -brake(pos - lower), brake(upper - pos))  # never faster than it can stop at a limit
+    want = np.sign(err) * np.minimum(braking_speed(np.abs(err), dv, dt), limits.speed)
+    # never faster than the head can stop before a range limit
+    want = np.clip(want, -braking_speed(pos - lower, dv, dt), braking_speed(upper - pos, dv, dt))
     vel = vel + np.clip(want - vel, -dv, dv)
     return np.clip(pos + vel * dt, lower, upper), vel
 

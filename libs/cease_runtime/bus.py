@@ -85,11 +85,20 @@ class NodeStatus:
     handler_s: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
+        """A snapshot; safe to take from another thread (a status query) while the service counts."""
+        for _ in range(5):
+            try:
+                rejected = dict(self.rejected)
+                break
+            except RuntimeError:  # a new reason was added while copying
+                continue
+        else:
+            rejected = {}
         return {
             "received": self.received,
             "published": self.published,
-            "rejected": dict(self.rejected),
-            "rejected_total": sum(self.rejected.values()),
+            "rejected": rejected,
+            "rejected_total": sum(rejected.values()),
             "handler_ms": round(self.handler_s * 1e3, 3),
         }
 

@@ -31,7 +31,6 @@ class Scheduler:
         self.regions: dict[str, SafeRegionUpdate] = {}
         self.angles: dict[str, np.ndarray] = {}
         self.plan: tuple[int, float, np.ndarray] | None = None
-        self.last_plan = None
         self.frame_stamp_ns = -1
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
@@ -85,7 +84,6 @@ class Scheduler:
             safe_regions=tuple(self.regions[r] for r in self.p.rigs),
         )
         plan = self.policy.plan(inp)
-        self.last_plan = plan
         for r, rig in enumerate(self.p.rigs):
             self.node.publish(
                 f"vision_trajectory/{rig}",
