@@ -1,0 +1,119 @@
+"""The Feetech protocol byte by byte, and the bus client against the emulator over a real pty."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from cease_feetech.bus import FeetechBus, FeetechError
+from cease_feetech.emulator import BusEmulator, EmulatedServo, FaultPlan
+from cease_feetech.protocol import (
+    ProtocolError,
+    ServoError,
+    decode_value,
+    encode_value,
+    parse_packet,
+    ping,
+    read,
+    reply_timeout,
+    status_packet,
+    sync_read,
+    sync_write,
+    write,
+)
+
+
+def test_packets_byte_exact():
+    # hand-built from the protocol description: FF FF ID LEN INSTR PARAMS ~(ID+LEN+INSTR+ΣPARAMS)
+    assert ping(1) == bytes.fromhex("ffff010201fb")
+    assert read(1, 0x38, 2) == bytes.fromhex("ffff0104023802be")
+    assert write(1, 0x2A, bytes([0x00, 0x08])) == bytes.fromhex("ffff0105032a0008c4")
+    assert write(1, 0x28, b"\x01") == bytes.fromhex("ffff0104032801ce")
+    # sync write of the goal position of servos 1 and 2: FE, LEN = (2+1)·2+4 = 10, 0x83, addr, len, id, data…
+    assert sync_write(0x2A, {1: bytes([0x00, 0x08]), 2: bytes([0xFF, 0x03])}) == bytes.fromhex(
+        "fffffe0a832a0201000802ff033b"
+    )
+    assert sync_read(0x38, 2, [1, 2]) == bytes.fromhex("fffffe0682380201023c")
+    assert status_packet(1, 0, bytes([0x00, 0x08])) == bytes.fromhex("ffff0104000008f2")
+
+
+def test_sign_magnitude_values():
+    assert encode_value(-100, 2, 15) == bytes([0x64, 0x80])
+    assert decode_value(bytes([0x64, 0x80]), 15) == -100
+    assert decode_value(bytes([0x64, 0x00]), 15) == 100
+    assert decode_value(encode_value(-300, 2, 10), 10) == -300  # load: sign at bit 10
+    with pytest.raises(ValueError, match="sign bit"):
+        encode_value(40000, 2, 15)
+    with pytest.raises(ValueError, match="outside"):
+        encode_value(300, 1)
+
+
+def test_parsing_skips_noise_and_rejects_bad_checksums():
+    good = status_packet(3, int(ServoError.OVERHEAT), b"\x01\x02")
+    packet, used = parse_packet(b"\x00\x13" + good + b"\xff")
+    assert (packet.servo_id, packet.code, packet.params, used) == (3, 4, b"\x01\x02", 2 + len(good))
+    with pytest.raises(ProtocolError, match="checksum"):
+        parse_packet(good[:-1] + bytes([good[-1] ^ 1]))
+    with pytest.raises(IndexError):
+        parse_packet(good[:5])
+
+
+def test_timeouts_scale_with_the_baud_rate():
+    assert reply_timeout(1_000_000, 8) < reply_timeout(115_200, 8)
+    assert reply_timeout(115_200, 100) == pytest.approx(100 * 10 / 115_200 + 0.0025)
+
+
+def test_client_and_emulator_over_a_pty():
+    with BusEmulator([EmulatedServo(1), EmulatedServo(2, position=1000)]) as emu, FeetechBus(emu.port) as bus:
+        assert bus.ping(1) and bus.ping(2) and not bus.ping(7)
+        assert bus.read(1, "model_number") == 777
+        assert bus.read(2, "present_position") == 1000
+        bus.write(1, "torque_enable", 1)
+        bus.write(1, "goal_position", 3000)
+        end = time.monotonic() + 3.0
+        while bus.read(1, "present_position") != 3000 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert bus.read(1, "present_position") == 3000
+        assert bus.sync_read(0x38, 2, [1, 2]) == {1: encode_value(3000, 2), 2: encode_value(1000, 2)}
+        with pytest.raises(ValueError, match="read-only"):
+            bus.write(1, "present_position", 5)
+
+
+def test_eeprom_is_locked_until_unlocked():
+    with BusEmulator([EmulatedServo(1)]) as emu, FeetechBus(emu.port) as bus:
+        bus.write(1, "max_angle_limit", 3000)
+        assert bus.read(1, "max_angle_limit") == 4095  # locked: ignored
+        bus.write(1, "lock", 0)
+        bus.write(1, "max_angle_limit", 3000)
+        assert bus.read(1, "max_angle_limit") == 3000
+
+
+def test_faulty_bus_is_survived_with_retries_and_counted():
+    faults = FaultPlan(drop=0.05, corrupt=0.05, seed=3)
+    with BusEmulator([EmulatedServo(1)], faults) as emu, FeetechBus(emu.port) as bus:
+        values = [bus.read(1, "model_number") for _ in range(100)]
+        assert values == [777] * 100
+        assert emu.injected > 0
+        assert bus.faults["retry"] >= 1
+        assert bus.faults["timeout"] + bus.faults["corrupt"] >= emu.injected - 2
+
+
+def test_error_flags_are_surfaced():
+    flags = FaultPlan(error_flags=int(ServoError.OVERLOAD | ServoError.VOLTAGE))
+    with BusEmulator([EmulatedServo(1)], flags) as emu, FeetechBus(emu.port) as bus:
+        bus.read(1, "present_voltage")
+        assert bus.errors[1] == ServoError.OVERLOAD | ServoError.VOLTAGE
+
+
+def test_unreachable_servo_fails_within_a_bounded_time():
+    with BusEmulator([EmulatedServo(1)]) as emu, FeetechBus(emu.port) as bus:
+        t0 = time.monotonic()
+        with pytest.raises(FeetechError, match="read present_position of 9: no valid reply after 4 tries"):
+            bus.read(9, "present_position")
+        assert time.monotonic() - t0 < 0.5
+
+
+def test_missing_port_is_a_clear_error():
+    with pytest.raises(FeetechError, match="port /dev/nonexistent-cease: cannot open"):
+        FeetechBus("/dev/nonexistent-cease")
