@@ -117,3 +117,80 @@ def test_unreachable_servo_fails_within_a_bounded_time():
 def test_missing_port_is_a_clear_error():
     with pytest.raises(FeetechError, match="port /dev/nonexistent-cease: cannot open"):
         FeetechBus("/dev/nonexistent-cease")
+
+
+CALIBRATION = """
+max_step_deg = 30.0
+[pan]
+id = 1
+homing_offset = 2048
+direction = 1
+min_deg = -150.0
+max_deg = 150.0
+[tilt]
+id = 2
+homing_offset = 2048
+direction = -1
+min_deg = -60.0
+max_deg = 80.0
+"""
+
+
+def _calibration(tmp_path):
+    from cease_feetech.head import load_calibration
+
+    path = tmp_path / "head.toml"
+    path.write_text(CALIBRATION)
+    return load_calibration(path)
+
+
+def test_calibration_file_errors_name_the_field(tmp_path):
+    from cease_feetech.head import load_calibration
+
+    path = tmp_path / "bad.toml"
+    path.write_text(CALIBRATION.replace("direction = -1", "direction = 2"))
+    with pytest.raises(ValueError, match=r"tilt\.direction: must be 1 or -1"):
+        load_calibration(path)
+    path.write_text(CALIBRATION.replace("homing_offset = 2048\ndirection = 1", "direction = 1"))
+    with pytest.raises(ValueError, match=r"pan\.homing_offset: missing"):
+        load_calibration(path)
+
+
+def test_head_follows_a_vision_trajectory_within_limits(tmp_path):
+    import numpy as np
+
+    from cease_feetech.head import FeetechHead
+
+    cal = _calibration(tmp_path)
+    servos = [EmulatedServo(1, 2048), EmulatedServo(2, 2048)]
+    with BusEmulator(servos) as emu, FeetechBus(emu.port) as bus, FeetechHead(bus, cal) as head:
+        targets = np.deg2rad([[30.0, 10.0], [-20.0, 40.0], [200.0, -90.0]])  # the last beyond both limits
+        for target in targets:
+            for _ in range(200):  # 100 Hz for 2 s
+                head.command(target)
+                head.step(0.01)
+                time.sleep(0.01)
+                assert np.all(head.goal >= head.lower - 1e-9) and np.all(head.goal <= head.upper + 1e-9)
+            expected = np.clip(target, head.lower, head.upper)
+            np.testing.assert_allclose(head.read(), expected, atol=np.deg2rad(0.2))
+        # the tilt servo turns the other way: −60° (the clipped last goal) is 682 steps *above* the homing offset
+        assert abs(servos[1].get("present_position") - (2048 + 682)) <= 2
+    assert servos[0].get("torque_enable") == 0 and servos[1].get("torque_enable") == 0  # torque off on exit
+
+
+def test_head_keeps_pointing_through_a_faulty_bus(tmp_path):
+    import numpy as np
+
+    from cease_feetech.head import FeetechHead
+
+    cal = _calibration(tmp_path)
+    faults = FaultPlan(drop=0.05, corrupt=0.05, seed=11)
+    servos = [EmulatedServo(1, 2048), EmulatedServo(2, 2048)]
+    with BusEmulator(servos, faults) as emu, FeetechBus(emu.port) as bus, FeetechHead(bus, cal) as head:
+        target = np.deg2rad([45.0, 20.0])
+        for _ in range(120):
+            head.command(target)
+            head.step(0.01)
+            time.sleep(0.01)
+        np.testing.assert_allclose(head.read(), target, atol=np.deg2rad(0.2))
+        assert head.faults["read"] > 0 and emu.injected > 0
