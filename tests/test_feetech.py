@@ -194,3 +194,34 @@ def test_head_keeps_pointing_through_a_faulty_bus(tmp_path):
             time.sleep(0.01)
         np.testing.assert_allclose(head.read(), target, atol=np.deg2rad(0.2))
         assert head.faults["read"] > 0 and emu.injected > 0
+
+
+def _cease(*args: str):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "cease_cli.main", *args], capture_output=True, text=True, timeout=60)
+
+
+def test_servo_commands_over_the_emulator(tmp_path):
+    from cease_feetech.head import load_calibration
+
+    with BusEmulator([EmulatedServo(1), EmulatedServo(2, position=4000)]) as emu:
+        scan = _cease("servo", "scan", "--port", emu.port, "--ids", "0-4")
+        assert scan.returncode == 0
+        assert "id   1  model 777  position 2048" in scan.stdout and "2 servo(s)" in scan.stdout
+        move = _cease("servo", "move", "--port", emu.port, "--id", "1", "--deg", "-30")
+        assert move.returncode == 0 and "present 1707 steps (-29.97°)" in move.stdout
+        out = tmp_path / "head.toml"
+        assert _cease("servo", "calibrate", "--port", emu.port, "--out", str(out)).returncode == 0
+        cal = load_calibration(out)  # limits clipped to the encoder range near the end stop
+        assert cal.pan.homing_offset == 1707 and cal.tilt.homing_offset == 4000
+        assert cal.tilt.to_steps(cal.tilt.upper) <= 4095
+
+
+def test_servo_command_errors_for_missing_and_busy_ports():
+    missing = _cease("servo", "scan", "--port", "/dev/nonexistent-cease")
+    assert missing.returncode == 2 and "port /dev/nonexistent-cease: cannot open" in missing.stderr
+    with BusEmulator([EmulatedServo(1)]) as emu, FeetechBus(emu.port):
+        busy = _cease("servo", "scan", "--port", emu.port, "--ids", "1")
+        assert busy.returncode == 2 and "busy" in busy.stderr

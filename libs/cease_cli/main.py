@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import bench, distributed, experiment
+from . import bench, distributed, experiment, servo
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,6 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.register(sub)
     experiment.register(sub)
     distributed.register(sub)
+    servo.register(sub)
     return parser
 
 

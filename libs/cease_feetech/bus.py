@@ -39,9 +39,10 @@ class RetryBudget:
 class FeetechBus:
     def __init__(self, port: str, baud: int = 1_000_000, budget: RetryBudget | None = None) -> None:
         try:
-            self.serial = serial.Serial(port, baud, timeout=0)
+            self.serial = serial.Serial(port, baud, timeout=0, exclusive=True)
         except serial.SerialException as exc:
-            raise FeetechError(f"port {port}: cannot open ({exc})") from None
+            reason = "busy (another program has it open)" if "lock" in str(exc).lower() else f"cannot open ({exc})"
+            raise FeetechError(f"port {port}: {reason}") from None
         self.baud = baud
         self.budget = budget or RetryBudget()
         self.faults: Counter[str] = Counter()
@@ -91,9 +92,9 @@ class FeetechBus:
                 self.faults["retry"] += 1
         raise FeetechError(f"{what}: no valid reply after {tries} tries")
 
-    def ping(self, servo_id: int) -> bool:
+    def ping(self, servo_id: int, tries: int | None = None) -> bool:
         try:
-            self._transact(f"ping {servo_id}", ping(servo_id), 1, 6, self.budget.reliable)
+            self._transact(f"ping {servo_id}", ping(servo_id), 1, 6, tries or self.budget.reliable)
         except FeetechError:
             return False
         return True
