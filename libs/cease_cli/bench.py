@@ -22,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     coos.add_argument("--json", action="store_true", help="print one JSON object")
     coos.set_defaults(run=run_coos)
     register_pipeline(kinds)
+    register_servo(kinds)
 
 
 def run_coos(args: argparse.Namespace) -> int:
@@ -121,4 +122,57 @@ def run_pipeline(args: argparse.Namespace) -> int:
         )
         for k, v in rates.items():
             print(f"  {k:45s} {v:7.1f} /s")
+    return 0
+
+
+def register_servo(kinds: argparse._SubParsersAction) -> None:
+    servo = kinds.add_parser(
+        "servo", help="head command cycles per second over the emulated bus, with and without faults"
+    )
+    servo.add_argument("--seconds", type=float, default=3.0)
+    servo.add_argument("--faults", type=float, default=0.10, help="share of replies dropped or corrupted (half each)")
+    servo.add_argument("--json", action="store_true")
+    servo.set_defaults(run=run_servo)
+
+
+def _servo_cycles(seconds: float, faults: float) -> dict:
+    import math
+
+    from cease_feetech.bus import FeetechBus
+    from cease_feetech.emulator import BusEmulator, EmulatedServo, FaultPlan
+    from cease_feetech.head import FeetechHead, HeadCalibration, ServoCalibration
+
+    cal = HeadCalibration(
+        ServoCalibration(1, 2048, 1, math.radians(-150), math.radians(150)),
+        ServoCalibration(2, 2048, 1, math.radians(-60), math.radians(80)),
+    )
+    plan = FaultPlan(drop=faults / 2, corrupt=faults / 2, seed=1)
+    emulator = BusEmulator([EmulatedServo(1), EmulatedServo(2)], plan)
+    with emulator as emu, FeetechBus(emu.port) as bus, FeetechHead(bus, cal) as head:
+        cycles, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            head.command(np.radians([40.0 * math.sin(cycles / 50), 10.0]))
+            head.step(0.0)
+            cycles += 1
+        dt = time.perf_counter() - t0
+        return {
+            "faults": faults,
+            "cycles_per_s": round(cycles / dt, 1),
+            "failed_reads": head.faults["read"],
+            "retries": bus.faults["retry"],
+            "injected": emu.injected,
+            "cycles": cycles,
+        }
+
+
+def run_servo(args: argparse.Namespace) -> int:
+    rows = [_servo_cycles(args.seconds, 0.0), _servo_cycles(args.seconds, args.faults)]
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        for r in rows:
+            print(
+                f"faults {r['faults']:.0%}: {r['cycles_per_s']:.0f} head cycles/s (sync write + sync read of both "
+                f"servos), {r['failed_reads']} failed reads of {r['cycles']}, {r['injected']} faults injected"
+            )
     return 0
