@@ -30,7 +30,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def write_deploy(tmp: Path, cell: str, port: int, services_list: list[str], duration: float = 30.0) -> Path:
+def write_deploy(
+    tmp: Path, cell: str, port: int, services_list: list[str], duration: float = 30.0, head: str = "sim"
+) -> Path:
     (tmp / "router.json5").write_text(
         json.dumps(
             {
@@ -52,7 +54,8 @@ def write_deploy(tmp: Path, cell: str, port: int, services_list: list[str], dura
     services = "\n".join(f'  {{ name = "{s.split("/")[0]}", instance = "{s.split("/")[1]}" }},' for s in services_list)
     path = tmp / "deploy.toml"
     path.write_text(
-        f'cell = "{cell}"\nscenario = "exp2"\npolicy = "cease"\nseed = 0\nout = "out"\nduration = {duration}\n'
+        f'cell = "{cell}"\nscenario = "exp2"\npolicy = "cease"\nseed = 0\nout = "out"\n'
+        f'duration = {duration}\nhead = "{head}"\n'
         f'[restart]\npolicy = "on-failure"\nmax_restarts = 3\nbackoff_s = 0.2\n'
         f'[[hosts]]\nname = "localhost"\nrouter = "router.json5"\nsession = "client.json5"\n'
         f"services = [\n{services}\n]\n"

@@ -86,6 +86,7 @@ def _cell(args: argparse.Namespace, **cell_options):
         policy=args.policy or deploy.policy,
         seed=deploy.seed,
         out=args.out or deploy.out,
+        head=deploy.head,
         **cell_options,
     )
     return deploy, host, cell

@@ -151,3 +151,11 @@ class FeetechHead:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def default_calibration(lower: np.ndarray, upper: np.ndarray, pan_id: int = 1, tilt_id: int = 2) -> HeadCalibration:
+    """Both servos zeroed at mid-range (2048 steps), turning with the angle, limited to ``[lower, upper]``."""
+    return HeadCalibration(
+        ServoCalibration(pan_id, 2048, 1, float(lower[0]), float(upper[0])),
+        ServoCalibration(tilt_id, 2048, 1, float(lower[1]), float(upper[1])),
+    )

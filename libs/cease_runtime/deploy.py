@@ -42,6 +42,7 @@ class Deploy:
     out: Path
     hosts: tuple[HostSpec, ...]
     clock_host: str
+    head: str = "sim"
 
     def host(self, name: str | None) -> HostSpec:
         """The host called ``name`` (the only one when ``None``)."""
@@ -92,6 +93,7 @@ def load_deploy(path: Path | str) -> Deploy:
         out=base / raw.get("out", "out"),
         hosts=tuple(hosts),
         clock_host=_clock_host(raw, path),
+        head=raw.get("head", "sim"),
     )
 
 

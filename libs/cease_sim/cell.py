@@ -9,6 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cease_feetech.bus import FeetechBus
+from cease_feetech.head import FeetechHead, HeadCalibration, default_calibration
+from cease_feetech.sim_bus import EmulatedHeads, SimulatedBus, wait_for_port
 from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.coos import Coos, CoosParams
 from cease_model.policies import working_volume_centre
@@ -45,6 +48,7 @@ class Cell:
     out: Path = Path("out")
     recording: Path | None = None  # the recorder's .rrd (default: out/<policy>.rrd); see `viewer`
     viewer: bool = False  # the recorder spawns a rerun viewer instead of writing a file
+    head: str = "sim"  # "sim": the simulated head; "feetech": the serial driver over emulated buses (real time)
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -70,16 +74,34 @@ class Cell:
         t = np.linspace(arm.times[0], arm.times[-1], 50)
         return working_volume_centre(self.arm.capsule_segments(arm(t)))
 
+    def head_calibration(self, rig: str) -> HeadCalibration:
+        g = {r.name: r.geometry for r in self.scenario.rigs}[rig]
+        return default_calibration(g.lower, g.upper)
+
+    def bus_link(self, rig: str) -> Path:
+        return self.out / f"bus-{rig}"
+
     def build(self, name: str, instance: str, node: Node) -> object:
         """The service ``name``/``instance`` on ``node``."""
         sc, p = self.scenario, self.coos_params
         if name == "sim_world":
-            return SimWorld(node, SimWorldParams(sc, self.seed), self.arm)
+            truth = None
+            if self.head == "feetech":
+                truth = EmulatedHeads(
+                    {
+                        r.name: SimulatedBus(self.head_calibration(r.name), r.initial, self.bus_link(r.name))
+                        for r in sc.rigs
+                    }
+                )
+            return SimWorld(node, SimWorldParams(sc, self.seed, truth), self.arm)
         if name == "arm_driver":
             return ArmDriver(node, ArmDriverParams(sc.arm, horizon=p.horizon, steps=p.steps))
         rig = {r.name: r for r in sc.rigs}.get(instance)
         if name == "servo_driver" and rig is not None:
             g = rig.geometry
+            if self.head == "feetech":
+                bus = FeetechBus(wait_for_port(self.bus_link(rig.name)))
+                return ServoDriver(node, ServoDriverParams(rig.name), FeetechHead(bus, self.head_calibration(rig.name)))
             return ServoDriver(node, ServoDriverParams(rig.name), SimulatedHead(rig.initial, g.lower, g.upper, p.servo))
         if name == "perception" and rig is not None:
             params = PerceptionParams(

@@ -33,6 +33,12 @@ class ServoDriver:
         node.timer(1.0 / params.rate_hz, self.tick)
         node.timer(1.0 / params.publish_hz, self.publish)
 
+    def close(self) -> None:
+        """Torque off and release the port when the head has them (the serial head)."""
+        close = getattr(self.head, "close", None)
+        if close is not None:
+            close()
+
     def on_trajectory(self, msg: Message) -> None:
         b = msg.body
         if b["rig"] != self.p.rig:

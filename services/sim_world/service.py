@@ -5,6 +5,7 @@ It alone (with the metric) sees ground truth: the people's shapes, the heads' tr
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,8 @@ BOX_LABEL = 100
 class SimWorldParams:
     scenario: Scenario
     seed: int = 0
+    # the heads' true angles come from here (emulated Feetech buses) instead of the servo drivers' head_truth
+    truth_source: Callable[[str], np.ndarray] | None = None
 
 
 class SimWorld:
@@ -33,8 +36,15 @@ class SimWorld:
         self.q = sc.arm(0.0)[0]
         self.truth = {r.name: r.initial.copy() for r in sc.rigs}
         node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state)
-        node.subscribe("servo_driver", "*", "head_truth", "cease/head_truth/v1", self.on_head)
+        if params.truth_source is None:
+            node.subscribe("servo_driver", "*", "head_truth", "cease/head_truth/v1", self.on_head)
         node.timer(1.0 / sc.rate_hz, self.frame)
+
+    def close(self) -> None:
+        """Release what the truth source holds (emulated buses and their ports)."""
+        close = getattr(self.p.truth_source, "close", None)
+        if close is not None:
+            close()
 
     def on_joint_state(self, msg: Message) -> None:
         self.q = self.arm.check_configurations(msg.body["q"])[0]
@@ -54,6 +64,8 @@ class SimWorld:
         cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
         out = []
         for rig in sc.rigs:
+            if self.p.truth_source is not None:
+                self.truth[rig.name] = self.p.truth_source(rig.name)
             rot, centre = rig.geometry.camera_pose(self.truth[rig.name])
             out.append(
                 render_depth(
