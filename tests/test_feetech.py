@@ -225,3 +225,40 @@ def test_servo_command_errors_for_missing_and_busy_ports():
     with BusEmulator([EmulatedServo(1)]) as emu, FeetechBus(emu.port):
         busy = _cease("servo", "scan", "--port", emu.port, "--ids", "1")
         assert busy.returncode == 2 and "busy" in busy.stderr
+
+
+def test_packets_match_the_manufacturer_sdk():
+    """Test-only cross-check with Feetech's own SDK (feetech-servo-sdk): the same bytes for every instruction."""
+    scservo_sdk = pytest.importorskip("scservo_sdk")
+
+    class CapturePort:
+        is_using = False
+
+        def __init__(self) -> None:
+            self.sent: list[bytes] = []
+
+        def clearPort(self) -> None:  # noqa: N802 - the SDK's names
+            pass
+
+        def writePort(self, packet) -> int:  # noqa: N802
+            self.sent.append(bytes(packet))
+            self.is_using = False
+            return len(packet)
+
+        def setPacketTimeout(self, length) -> None:  # noqa: N802 - read requests arm a reply timeout
+            pass
+
+    sdk, port = scservo_sdk.PacketHandler(0), CapturePort()
+    sdk.txPacket(port, [0, 0, 1, 2, 1, 0])  # ping: the SDK's generic transmit with instruction 0x01
+    sdk.readTx(port, 1, 0x38, 2)
+    sdk.writeTxOnly(port, 1, 0x2A, 2, [0x00, 0x08])
+    sdk.syncWriteTxOnly(port, 0x2A, 2, [1, 0x00, 0x08, 2, 0xFF, 0x03], 6)
+    sdk.syncReadTx(port, 0x38, 2, [1, 2], 2)
+    ours = [
+        ping(1),
+        read(1, 0x38, 2),
+        write(1, 0x2A, bytes([0x00, 0x08])),
+        sync_write(0x2A, {1: bytes([0x00, 0x08]), 2: bytes([0xFF, 0x03])}),
+        sync_read(0x38, 2, [1, 2]),
+    ]
+    assert port.sent == ours

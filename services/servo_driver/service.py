@@ -63,9 +63,18 @@ class ServoDriver:
 
     def publish(self) -> None:
         now = self.node.now_ns()
-        self.node.publish(
-            "head_angles", "cease/head_angles/v1", {"rig": self.p.rig, "angles": self.head.read(), "read_ns": now}
-        )
+        flags = 0
+        for error in getattr(self.head, "errors", {}).values():
+            flags |= int(error)  # overload, overheat, voltage … as the servos report them
+        faults = sum(getattr(self.head, "faults", {}).values())
+        body = {
+            "rig": self.p.rig,
+            "angles": self.head.read(),
+            "read_ns": now,
+            "servo_errors": flags,
+            "bus_faults": faults,
+        }
+        self.node.publish("head_angles", "cease/head_angles/v1", body)
         truth = getattr(self.head, "truth", None)
         if truth is not None:
             self.node.publish("head_truth", "cease/head_truth/v1", {"rig": self.p.rig, "angles": truth()})
