@@ -15,6 +15,14 @@ settings.register_profile("deterministic", derandomize=True, deadline=None)
 settings.load_profile("deterministic")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Compile the numba kernels once (and cache them) before any test starts processes that use them."""
+    from cease_model.compiled import warm_up
+
+    warm_up()
+
+
 @pytest.fixture(scope="session")
 def arm() -> ArmModel:
     return load_jaka_zu7()

@@ -49,6 +49,12 @@ def cell(tmp_path_factory):
     session = open_session(zenoh.Config.from_json5((tmp / "client.json5").read_text()))
     try:
         wait(lambda: set(SERVICES) <= alive(session, name), 180, "every liveliness token")
+
+        def all_publishing() -> bool:
+            answers = status(session, name)
+            return all(answers.get(s, {}).get("published", 0) > 0 for s in SERVICES if s != "metric/main")
+
+        wait(all_publishing, 180, "every service publishing")
         yield {"name": name, "session": session, "deploy": deploy, "tmp": tmp, "launcher": launcher}
     finally:
         session.close()

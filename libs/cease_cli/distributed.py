@@ -60,13 +60,12 @@ def _deploy_args(p: argparse.ArgumentParser) -> None:
 
 
 def run_router(args: argparse.Namespace) -> int:
-    import zenoh
 
-    from cease_runtime.zenoh_transport import install_signal_handlers, load_config
+    from cease_runtime.zenoh_transport import install_signal_handlers, load_config, open_session
 
     stop = threading.Event()
     install_signal_handlers(stop)
-    session = zenoh.open(load_config(args.config))
+    session = open_session(load_config(args.config))
     try:
         stop.wait()
     finally:
@@ -165,7 +164,7 @@ def run_echo(args: argparse.Namespace) -> int:
     import zenoh
 
     from cease_runtime.codec import decode
-    from cease_runtime.zenoh_transport import install_signal_handlers, load_config
+    from cease_runtime.zenoh_transport import install_signal_handlers, load_config, open_session
 
     stop = threading.Event()
     install_signal_handlers(stop)
@@ -186,7 +185,7 @@ def run_echo(args: argparse.Namespace) -> int:
         if args.count and seen[0] >= args.count:
             stop.set()
 
-    session = zenoh.open(load_config(args.session))
+    session = open_session(load_config(args.session), timeout=60.0)
     try:
         sub = session.declare_subscriber(args.key, show)
         stop.wait()

@@ -54,6 +54,9 @@ class Launcher:
         self.session: zenoh.Session | None = None
 
     def start(self) -> None:
+        from cease_model.compiled import warm_up
+
+        warm_up()  # compile (or load) the kernels once here, not in every service at the same time
         self.router.start()
         time.sleep(0.5)
         for child in self.children:
