@@ -92,9 +92,11 @@ def _cell(args: argparse.Namespace, **cell_options):
 
 
 def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None, **cell_options) -> int:
+    from cease_model.compiled import warm_up
     from cease_runtime.bus import Node
     from cease_runtime.zenoh_transport import ZenohTransport, install_signal_handlers, load_config
 
+    warm_up()  # load the compiled kernels before declaring this service alive: alive means ready
     deploy, host, cell = _cell(args, **cell_options)
     with ZenohTransport(load_config(host.session), deploy.cell, t0_ns) as transport:
         install_signal_handlers(transport.stopping)
