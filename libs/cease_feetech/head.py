@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import atexit
 import math
-import tomllib
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from cease_runtime.files import read_toml
 
 from .bus import FeetechBus, FeetechError
 from .protocol import GOAL_BLOCK, STS_TABLE, ServoError, decode_value, encode_value
@@ -54,12 +55,7 @@ class HeadCalibration:
 def load_calibration(path: Path | str) -> HeadCalibration:
     """Read a head calibration (``[pan]``, ``[tilt]`` tables, degrees for limits); errors name the field."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"calibration: no file {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"calibration {path}: not TOML: {exc}") from None
+    raw = read_toml(path, "calibration")
     servos = []
     for axis in ("pan", "tilt"):
         t = raw.get(axis)

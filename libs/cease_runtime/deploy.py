@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from .files import read_toml
 from .schemas import SchemaError, default_registry
 
 
@@ -59,13 +59,9 @@ class Deploy:
 def load_deploy(path: Path | str) -> Deploy:
     """Read and validate a deploy file; paths inside it are relative to it. Errors name the field."""
     path = Path(path)
+    raw = read_toml(path, "deploy")
     try:
-        raw = tomllib.loads(path.read_text())
         default_registry().check("cease/deploy/v1", raw)
-    except FileNotFoundError:
-        raise ValueError(f"deploy: no file {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"deploy {path}: not TOML: {exc}") from None
     except SchemaError as exc:
         raise ValueError(f"deploy {path}: {exc}") from None
     base = path.parent

@@ -5,7 +5,6 @@ A scenario is chosen by name (``deploy/scenarios/<name>.toml``) or by path. Erro
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +14,7 @@ import numpy as np
 from cease_model.camera import PinholeCamera
 from cease_model.cell import RIG_PAN_LIMITS, RIG_TILT_LIMITS
 from cease_model.rig import RigGeometry
+from cease_runtime.files import read_toml
 from cease_runtime.schemas import SchemaError, default_registry
 
 from .human import Person
@@ -80,12 +80,7 @@ def resolve(name_or_path: str) -> Path:
 def load_scenario(name_or_path: str) -> Scenario:
     """Read, validate and build a scenario; raises ``ValueError`` naming the file and the field."""
     path = resolve(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"scenario: no file {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"scenario {path}: not TOML: {exc}") from None
+    raw = read_toml(path, "scenario")
     try:
         default_registry().check(SCHEMA_ID, raw)
         return build_scenario(raw, str(path))
