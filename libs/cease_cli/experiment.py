@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from cease_model.policies import POLICY_NAMES
 
 
@@ -88,13 +90,10 @@ def run_coverage_command(args: argparse.Namespace) -> int:
         results[policy], rtf[policy] = run.coverage, round(run.realtime_factor, 2)
         series[policy] = (run.cpe_t, run.cpe)
         if policy == "fixed":
-            states = cell.coos.rigs[0].aim(cell.fixed_point), cell.coos.rigs[1].aim(cell.fixed_point)
+            deg = [np.rad2deg(rig.aim(cell.fixed_point)) for rig in cell.coos.rigs]  # every rig, not just two
             print(
                 f"  fixed: aims at the working-volume centre {cell.fixed_point.round(3).tolist()} m, vision states "
-                + ", ".join(
-                    f"{n} ({s[0] * 57.2958:.1f}°, {s[1] * 57.2958:.1f}°)"
-                    for n, s in zip(cell.rig_names, states, strict=False)
-                )
+                + ", ".join(f"{n} ({d[0]:.1f}°, {d[1]:.1f}°)" for n, d in zip(cell.rig_names, deg, strict=True))
             )
     print(table(scenario.name, results))
     print("real-time factor: " + ", ".join(f"{p} {v:.1f}×" for p, v in rtf.items()))
