@@ -11,6 +11,8 @@ import numpy as np
 
 from cease_model.policies import POLICY_NAMES
 
+from . import arm_experiments
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     exp = sub.add_parser("experiment", help="run one of the paper's experiments in simulation")
@@ -36,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
     sweep.set_defaults(run=run_sweep_command)
+    arm_experiments.register(kinds)
 
 
 def _policies(text: str) -> list[str]:

@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from .checks import as_finite
+from .link_kernels import chain_capsules
 
 
 def jaka_zu7_urdf() -> str:
@@ -45,6 +46,13 @@ class ArmModel:
         self._cap_a = np.stack([c.a for c in self.capsules])
         self._cap_b = np.stack([c.b for c in self.capsules])
         self.radii = np.array([c.radius for c in self.capsules])
+        kinds = {self.model.joints[j].shortname() for j in range(1, self.model.njoints)}
+        if kinds != {"JointModelRZ"}:
+            raise ValueError(f"joints: the arm model handles revolute-z chains only, got {sorted(kinds)}")
+        self._rot0 = np.stack([np.array(m.rotation) for m in self.model.jointPlacements])
+        self._trans0 = np.stack([np.array(m.translation) for m in self.model.jointPlacements])
+        self._parents = np.array(self.model.parents, np.int64)
+        self._cap_joint = np.array([c.joint for c in self.capsules], np.int64)
 
     @staticmethod
     def _capsule(obj: pin.GeometryObject) -> CapsuleSpec:
@@ -94,6 +102,13 @@ class ArmModel:
         b = np.einsum("ncij,cj->nci", r, self._cap_b) + t
         radius = np.broadcast_to(self.radii, a.shape[:2])[..., None]
         return np.concatenate([a, b, radius], axis=-1)
+
+    def capsules_at(self, q: np.ndarray) -> np.ndarray:
+        """Link capsules ``(C, 7)`` of one configuration, unchecked (the planner's hot path; see ``link_kernels``)."""
+        return chain_capsules(
+            np.asarray(q, float), self._rot0, self._trans0, self._parents, self._cap_joint, self._cap_a, self._cap_b,
+            self.radii,
+        )
 
     def tcp_positions(self, q: np.ndarray) -> np.ndarray:
         """End-effector (``tcp`` frame) positions ``(N, 3)``."""

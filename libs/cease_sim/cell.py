@@ -17,7 +17,9 @@ from cease_model.coos import Coos, CoosParams
 from cease_model.policies import working_volume_centre
 from cease_model.safe_region import SafeRegionGrid
 from cease_runtime.bus import Node
+from cease_model.trajectory import JointLimits
 from services.arm_driver.service import ArmDriver, ArmDriverParams
+from services.arm_planner.service import ArmPlanner, ArmPlannerParams
 from services.perception.service import Perception, PerceptionParams
 from services.scheduler.service import Scheduler, SchedulerParams
 from services.servo_driver.service import ServoDriver, ServoDriverParams
@@ -30,6 +32,9 @@ from .scenario import Scenario
 
 # COOS parameters of the simulated cell, chosen by `cease experiment sweep` (README, "Parameters"): a_max and r_p
 TUNED_COOS = CoosParams(a_max=2.0, r_p=0.2)
+
+# the arm near people: half the JAKA Zu7's joint speed, and a moderate acceleration (cobot speed for shared work)
+ARM_LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
 
 # perception: the SCE is the part's centre, the camera sees its front surface (about this much nearer)
 SURFACE_OFFSET = {"Body": 0.12, "RA": 0.035, "RH": 0.035, "LA": 0.035, "LH": 0.035}
@@ -49,6 +54,7 @@ class Cell:
     recording: Path | None = None  # the recorder's .rrd (default: out/<policy>.rrd); see `viewer`
     viewer: bool = False  # the recorder spawns a rerun viewer instead of writing a file
     head: str = "sim"  # "sim": the simulated head; "feetech": the serial driver over emulated buses (real time)
+    planner: bool = False  # the arm planner replans around what was seen (else the arm follows the scenario)
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -95,7 +101,12 @@ class Cell:
                 )
             return SimWorld(node, SimWorldParams(sc, self.seed, truth), self.arm)
         if name == "arm_driver":
-            return ArmDriver(node, ArmDriverParams(sc.arm, horizon=p.horizon, steps=p.steps))
+            scenario = None if self.planner else sc.arm
+            params = ArmDriverParams(sc.arm.waypoints[0], ARM_LIMITS, scenario, horizon=p.horizon, steps=p.steps)
+            return ArmDriver(node, params, self.arm)
+        if name == "arm_planner":
+            params = ArmPlannerParams(sc.arm.waypoints, sc.arm.times, sc.arm.loop, ARM_LIMITS, sc.boxes)
+            return ArmPlanner(node, params, self.arm)
         rig = {r.name: r for r in sc.rigs}.get(instance)
         if name == "servo_driver" and rig is not None:
             g = rig.geometry
@@ -138,4 +149,12 @@ class Cell:
     def services(self) -> list[tuple[str, str]]:
         """Every (service, instance) of the cell, in start order."""
         rigs = [(s, r) for s in ("servo_driver", "perception") for r in self.rig_names]
-        return [("arm_driver", "main"), *rigs, ("tracker", "main"), ("scheduler", "main"), ("sim_world", "main")]
+        planner = [("arm_planner", "main")] if self.planner else []
+        return [
+            ("arm_driver", "main"),
+            *rigs,
+            ("tracker", "main"),
+            ("scheduler", "main"),
+            *planner,
+            ("sim_world", "main"),
+        ]

@@ -79,27 +79,30 @@ class CoverageMetric:
             self.out.write_text(json.dumps(summary) + "\n")
 
 
-def run_coverage(
+@dataclass
+class LockstepRun:
+    """A cell run on the lockstep bus: the observers' objects, every service's status and the wall time."""
+
+    observers: dict[str, object]
+    status: dict[str, dict]
+    wall_s: float
+
+
+def run_lockstep(
     cell: Cell,
     duration: float,
-    record: Path | None = None,
+    observers: dict[str, Callable[[Node], object]],
     progress: Callable[[float], None] | None = None,
-) -> CoverageRun:
-    """Run the cell for ``duration`` simulated seconds; ``record``: write a rerun recording there."""
+) -> LockstepRun:
+    """Build the cell's services on one lockstep bus with ``observers`` (name → factory of an object on its own
+    node), run ``duration`` simulated seconds and close what has a ``close``."""
     transport = LockstepTransport()
     nodes = {}
-    services = {}
     for name, instance in cell.services():
         node = Node(transport, "sim", name, instance)
-        services[(name, instance)] = cell.build(name, instance, node)
+        cell.build(name, instance, node)
         nodes[f"{name}/{instance}"] = node
-    n_parts = len(cell.scenario.people) * len(PARTS)
-    metric = CoverageMetric(Node(transport, "sim", "experiment", "metric"), n_parts, cell.min_pixels)
-    recorder = None
-    if record is not None:
-        from .recording import Recorder
-
-        recorder = Recorder(Node(transport, "sim", "experiment", "recorder"), cell, record)
+    built = {name: make(Node(transport, "sim", "experiment", name)) for name, make in observers.items()}
     t_wall = time.perf_counter()
     last = [0.0]
 
@@ -110,14 +113,30 @@ def run_coverage(
 
     transport.run_until(duration, advance)
     wall = time.perf_counter() - t_wall
-    if recorder is not None:
-        recorder.close()
+    for obj in built.values():
+        close = getattr(obj, "close", None)
+        if close is not None:
+            close()
+    return LockstepRun(built, {k: n.status.as_dict() for k, n in nodes.items()}, wall)
+
+
+def run_coverage(
+    cell: Cell,
+    duration: float,
+    record: Path | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> CoverageRun:
+    """Run the cell for ``duration`` simulated seconds; ``record``: write a rerun recording there."""
+    n_parts = len(cell.scenario.people) * len(PARTS)
+    observers: dict[str, Callable[[Node], object]] = {
+        "metric": lambda node: CoverageMetric(node, n_parts, cell.min_pixels)
+    }
+    if record is not None:
+        from .recording import Recorder
+
+        observers["recorder"] = lambda node: Recorder(node, cell, record)
+    run = run_lockstep(cell, duration, observers, progress)
+    metric = run.observers["metric"]
     return CoverageRun(
-        metric.coverage(),
-        metric.frames,
-        metric.cpe_t,
-        metric.cpe,
-        wall,
-        duration,
-        {k: n.status.as_dict() for k, n in nodes.items()},
+        metric.coverage(), metric.frames, metric.cpe_t, metric.cpe, run.wall_s, duration, run.status
     )

@@ -1,38 +1,111 @@
-"""Arm driver (simulation): follows the scenario's joint trajectory, publishes joint states and its plan ahead."""
+"""Arm driver (simulation): follows joint trajectories at the control rate, publishes joint states, its plan ahead
+and its mode, and honours protective stops.
+
+Without a planner it follows the scenario's trajectory (the coverage experiments: the same motion for every
+method). With one it holds its start until the planner's trajectory arrives. A trajectory that does not start where
+the arm is now is refused. A protective stop (any service may ask) brakes along the current path within the joint
+acceleration limits and holds; the arm moves again only once every stopping service has released it and a new
+trajectory has arrived.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from cease_runtime.bus import Node, QoS
-from cease_sim.scenario import ArmTrajectory
+from cease_model.arm import ArmModel
+from cease_model.trajectory import JointLimits, SampledTrajectory, brake_along, hold
+from cease_runtime.bus import Message, Node, QoS
+
+Trajectory = Callable[[np.ndarray | float], np.ndarray]
 
 
 @dataclass(frozen=True)
 class ArmDriverParams:
-    trajectory: ArmTrajectory
-    rate_hz: float = 50.0
+    initial: np.ndarray
+    limits: JointLimits
+    scenario: Trajectory | None = None  # follow this from t = 0 (no planner)
+    control_hz: float = 100.0
     plan_rate_hz: float = 10.0
+    status_hz: float = 10.0
     horizon: float = 1.0
     steps: int = 10
+    start_tolerance: float = 0.05  # rad: how far a new trajectory may start from the arm's configuration
 
 
 class ArmDriver:
-    def __init__(self, node: Node, params: ArmDriverParams) -> None:
-        self.node, self.p = node, params
-        node.timer(1.0 / params.rate_hz, self.publish_state)
+    def __init__(self, node: Node, params: ArmDriverParams, arm: ArmModel) -> None:
+        self.node, self.p, self.arm = node, params, arm
+        self.q = np.asarray(params.initial, float).copy()
+        self.qd = np.zeros_like(self.q)
+        self.trajectory: Trajectory = params.scenario or hold(self.q, 0.0)
+        self.trajectory_id = 0
+        self.mode = "follow" if params.scenario is not None else "holding"
+        self.stopped_by: dict[str, str] = {}
+        self.reason = "start" if params.scenario is None else ""
+        node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
+        node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
+        node.timer(1.0 / params.control_hz, self.control)
         node.timer(1.0 / params.plan_rate_hz, self.publish_plan)
+        node.timer(1.0 / params.status_hz, self.publish_status)
 
-    def publish_state(self) -> None:
+    def on_trajectory(self, msg: Message) -> None:
+        b = msg.body
+        if b["id"] <= self.trajectory_id:
+            return  # a repeat of what is being followed (the planner republishes)
+        q = self.arm.check_configurations(b["q"])
+        traj = SampledTrajectory(b["t0_ns"] * 1e-9, b["dt"], q)
+        now = self.node.now()
+        gap = float(np.max(np.abs(traj(now)[0] - self.q)))
+        if gap > self.p.start_tolerance:
+            raise ValueError(f"q: trajectory {b['id']} is {gap:.3f} rad from the arm at its start; refused")
+        if self.stopped_by:
+            raise ValueError(f"id: trajectory {b['id']} refused during a protective stop by {sorted(self.stopped_by)}")
+        self.trajectory, self.trajectory_id, self.mode, self.reason = traj, b["id"], "follow", b["kind"]
+        self.publish_status()
+
+    def on_stop(self, msg: Message) -> None:
+        src, b = msg.src, msg.body
+        if b["state"] == "stop":
+            new = src not in self.stopped_by
+            self.stopped_by[src] = b["reason"]
+            if new and self.mode == "follow":
+                self.brake(f"protective stop by {src}: {b['reason']}")
+        elif self.stopped_by.pop(src, None) is not None and not self.stopped_by:
+            self.reason = f"released by {src}"
+        self.publish_status()
+
+    def brake(self, reason: str) -> None:
+        """Stop along the current path within the acceleration limits, then hold."""
+        now = self.node.now()
+        dt = 0.01
+        ahead = SampledTrajectory(now, dt, self.trajectory(now + dt * np.arange(int(4.0 / dt))))
+        self.trajectory, self.mode, self.reason = brake_along(ahead, now, self.p.limits), "braking", reason
+
+    def control(self) -> None:
         t = self.node.now()
-        q = self.p.trajectory(t)[0]
-        qd = (self.p.trajectory(t + 1e-3)[0] - q) / 1e-3
-        self.node.publish("joint_state", "cease/joint_state/v1", {"q": q, "qd": qd}, QoS.COMMAND)
+        dt = 1.0 / self.p.control_hz
+        q = self.trajectory(t)[0]
+        self.qd = (q - self.q) / dt
+        self.q = q
+        if self.mode == "braking" and isinstance(self.trajectory, SampledTrajectory) and t >= self.trajectory.end:
+            self.mode = "holding"
+            self.publish_status()
+        self.node.publish("joint_state", "cease/joint_state/v1", {"q": self.q, "qd": self.qd}, QoS.COMMAND)
 
     def publish_plan(self) -> None:
         t0 = self.node.now_ns()
         dt = self.p.horizon / self.p.steps
-        q = self.p.trajectory(t0 * 1e-9 + dt * np.arange(self.p.steps + 1))
+        q = self.trajectory(t0 * 1e-9 + dt * np.arange(self.p.steps + 1))
         self.node.publish("arm_plan", "cease/arm_plan/v1", {"t0_ns": t0, "dt": dt, "q": q}, QoS.COMMAND)
+
+    def publish_status(self) -> None:
+        body = {
+            "mode": self.mode,
+            "trajectory_id": self.trajectory_id,
+            "stopped_by": ",".join(sorted(self.stopped_by)),
+            "reason": self.reason[:400],
+        }
+        self.node.publish("arm_status", "cease/arm_status/v1", body, QoS.COMMAND)

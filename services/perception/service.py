@@ -30,7 +30,7 @@ class PerceptionParams:
     min_pixels: int = 20
     padding_offset: float = 0.03
     padding_scale: float = 1.0
-    voxel: float = 0.05
+    voxel: float = 0.02  # the planner's octomap_resolution
     cloud_every: int = 3
     d_max: float = 3.0
     surface_offset: dict[int, float] = field(default_factory=dict)
@@ -85,4 +85,5 @@ class Perception:
         self.frames += 1
         if self.frames % p.cloud_every == 0:
             cloud = voxel_downsample(back_project(cam, depth, rot, centre, valid), p.voxel).astype(np.float32)
-            self.node.publish("obstacle_cloud", "cease/obstacle_cloud/v1", {"rig": p.rig, "points": cloud})
+            body = {"rig": p.rig, "points": cloud, "camera_position": centre, "frame_stamp_ns": msg.stamp_ns}
+            self.node.publish("obstacle_cloud", "cease/obstacle_cloud/v1", body)

@@ -1,0 +1,112 @@
+"""Compiled kernels for the planner's hot path: link capsules of one configuration of a revolute-z chain, and the
+conservative broad phase that decides which capsules FCL has to check.
+
+A motion planner asks for thousands of single configurations; pinocchio's own forward kinematics is fast, but
+reading its placements back into numpy costs ~20 µs per configuration in Python, so the chain is evaluated here
+(checked against pinocchio in the tests).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def chain_capsules(q, rot0, trans0, parents, cap_joint, cap_a, cap_b, cap_r):  # pragma: no cover - compiled
+    """World capsules ``(C, 7)`` of configuration ``q``: joint ``j`` is ``placement_j · Rz(q[j−1])`` after its
+    parent (``rot0``/``trans0``: the joints' fixed placements, joint 0 the universe)."""
+    nj = rot0.shape[0]
+    rot = np.empty((nj, 3, 3))
+    trans = np.empty((nj, 3))
+    rot[0] = np.eye(3)
+    trans[0] = 0.0
+    for j in range(1, nj):
+        c, s = np.cos(q[j - 1]), np.sin(q[j - 1])
+        p = parents[j]
+        local = np.empty((3, 3))
+        for r in range(3):
+            local[r, 0] = rot0[j, r, 0] * c + rot0[j, r, 1] * s
+            local[r, 1] = -rot0[j, r, 0] * s + rot0[j, r, 1] * c
+            local[r, 2] = rot0[j, r, 2]
+        rot[j] = rot[p] @ local
+        trans[j] = rot[p] @ trans0[j] + trans[p]
+    out = np.empty((cap_joint.shape[0], 7))
+    for k in range(cap_joint.shape[0]):
+        j = cap_joint[k]
+        out[k, 0:3] = rot[j] @ cap_a[k] + trans[j]
+        out[k, 3:6] = rot[j] @ cap_b[k] + trans[j]
+        out[k, 6] = cap_r[k]
+    return out
+
+
+@numba.njit(cache=True)
+def _segment_point_distance(a, b, p):  # pragma: no cover - compiled
+    ab = b - a
+    denom = ab @ ab
+    t = 0.0 if denom < 1e-18 else min(max((p - a) @ ab / denom, 0.0), 1.0)
+    d = a + t * ab - p
+    return np.sqrt(d @ d)
+
+
+class PointIndex:
+    """Points bucketed into cubic blocks (CSR over a dense block grid) for :func:`capsules_near_points`."""
+
+    def __init__(self, points: np.ndarray, reach: float, block: float = 0.08) -> None:
+        self.points = np.ascontiguousarray(points, float).reshape(-1, 3)
+        self.reach, self.block = float(reach), float(block)
+        if len(self.points) == 0:
+            self.lo, self.dims = np.zeros(3), np.ones(3, np.int64)
+            self.starts = np.zeros(2, np.int64)
+            return
+        self.lo = self.points.min(axis=0) - 1e-9
+        self.dims = (np.floor((self.points.max(axis=0) - self.lo) / block) + 1).astype(np.int64)
+        ijk = np.floor((self.points - self.lo) / block).astype(np.int64)
+        flat = (ijk[:, 0] * self.dims[1] + ijk[:, 1]) * self.dims[2] + ijk[:, 2]
+        order = np.argsort(flat, kind="stable")
+        self.points = self.points[order]
+        self.starts = np.searchsorted(flat[order], np.arange(int(np.prod(self.dims)) + 1)).astype(np.int64)
+
+
+
+@numba.njit(cache=True)
+def _near_points(a, b, r, points, lo, block, dims, starts):  # pragma: no cover - compiled
+    """Whether a point lies within ``r`` of segment ``a b``, visiting only the blocks its grown box covers."""
+    i0 = np.empty(3, np.int64)
+    i1 = np.empty(3, np.int64)
+    for d in range(3):
+        i0[d] = max(int(np.floor((min(a[d], b[d]) - r - lo[d]) / block)), 0)
+        i1[d] = min(int(np.floor((max(a[d], b[d]) + r - lo[d]) / block)), dims[d] - 1)
+        if i0[d] > i1[d]:
+            return False
+    for ix in range(i0[0], i1[0] + 1):
+        for iy in range(i0[1], i1[1] + 1):
+            for iz in range(i0[2], i1[2] + 1):
+                cell = (ix * dims[1] + iy) * dims[2] + iz
+                for i in range(starts[cell], starts[cell + 1]):
+                    if _segment_point_distance(a, b, points[i]) < r:
+                        return True
+    return False
+
+
+@numba.njit(cache=True)
+def broad_phase(caps, spheres, points, reach, lo, block, dims, starts, boxes, box_pad):  # pragma: no cover
+    """Per capsule ``(C, 7)``: −1 if any capsule touches a sphere ``(x, y, z, radius)`` (then all are −1), else
+    bit 0: an indexed point within ``radius + reach`` of its axis, bit 1: its box grown by ``box_pad`` overlaps a
+    box ``(min_xyz, max_xyz)``. A capsule with no bit set is clear of the map and the boxes."""
+    n = caps.shape[0]
+    out = np.zeros(n, np.int64)
+    for k in range(n):
+        a, b = caps[k, 0:3], caps[k, 3:6]
+        for i in range(spheres.shape[0]):
+            if _segment_point_distance(a, b, spheres[i, 0:3]) < caps[k, 6] + spheres[i, 3]:
+                out[:] = -1
+                return out
+        if points.shape[0] and _near_points(a, b, caps[k, 6] + reach, points, lo, block, dims, starts):
+            out[k] |= 1
+        r = caps[k, 6] + box_pad
+        for i in range(boxes.shape[0]):
+            if np.all(np.minimum(a, b) - r <= boxes[i, 3:6]) and np.all(boxes[i, 0:3] <= np.maximum(a, b) + r):
+                out[k] |= 2
+                break
+    return out

@@ -1,0 +1,173 @@
+"""Arm motion checking and replanning: link capsules against the octree (FCL), the SCEs' envelopes and known
+boxes; Bi-RRT (OMPL RRTConnect) in joint space with path simplification.
+
+The base link is fixed and Link 1 turns in place on the base, so checks start at ``first_joint`` (2); the known
+boxes (the table) are excluded from the octree and checked as boxes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from .arm import ArmModel
+from .geometry import unit
+from .link_kernels import PointIndex, broad_phase
+
+ou.setLogLevel(ou.LOG_WARN)
+ou.RNG.setSeed(1)  # OMPL takes one seed per process, before its first sample; planning is time-limited anyway
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Margins (m), SCE envelope inflation, planning budget and the joint-space resolution of checks (rad)."""
+
+    padding: float = 0.03  # links against the octree and boxes
+    sce_padding: float = 0.05  # links against SCE envelopes
+    sce_sigmas: float = 2.0  # an SCE's envelope grows by this many position standard deviations ...
+    sce_max_growth: float = 0.15  # ... up to this much
+    sce_min_certainty: float = 0.05  # SCEs less certain than this are left to the octree and the CPE
+    first_joint: int = 2
+    plan_time: float = 0.2  # s for RRTConnect
+    simplify_time: float = 0.05  # s for the path simplifier
+    rrt_range: float = 0.6  # rad
+    resolution: float = 0.04  # rad between checked configurations along a motion
+    joint_range: float = 3.14  # planning bounds: the joint limits, and at most this far from the start (rad)
+
+
+def _frame_along(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotations ``(N, 3, 3)`` whose z axis points from ``a`` to ``b``."""
+    z = unit(b - a)
+    helper = np.where(np.abs(z[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    x = unit(np.cross(helper, z))
+    return np.stack([x, np.cross(z, x), z], axis=-1)
+
+
+class CollisionScene:
+    """What the arm must not touch: the octree of what was seen, SCE envelopes (spheres) and known boxes.
+
+    FCL decides every contact with the octree and the boxes; a compiled broad phase first drops the capsules that
+    are provably clear (no occupied cell centre within radius + padding + half a cell diagonal, no box overlap).
+    """
+
+    def __init__(self, arm: ArmModel, params: PlannerParams = PlannerParams()) -> None:
+        self.arm, self.p = arm, params
+        self.links = np.array([i for i, c in enumerate(arm.capsules) if c.joint >= params.first_joint])
+        self._objects = [
+            fcl.CollisionObject(fcl.Capsule(arm.capsules[i].radius + params.padding, self._length(i)))
+            for i in self.links
+        ]
+        self._octree: fcl.CollisionObject | None = None
+        self._occupied = PointIndex(np.zeros((0, 3)), 0.0)
+        self._box_objects: list[fcl.CollisionObject] = []
+        self._boxes = np.zeros((0, 6))
+        self.spheres = np.zeros((0, 4))
+        self.checks = 0
+        self._request = fcl.CollisionRequest()
+
+    def _length(self, i: int) -> float:
+        c = self.arm.capsules[i]
+        return float(np.linalg.norm(c.b - c.a))
+
+    def set_map(self, data: bytes, resolution: float, occupied: np.ndarray) -> None:
+        """The map as octomap binary tree data (:meth:`OccupancyMap.octomap_binary`) and its occupied cell centres
+        (for the broad phase); empty data: no map."""
+        self._octree = None
+        if data:
+            self._octree = fcl.CollisionObject(fcl.OcTree(resolution, data=np.frombuffer(data, np.int8)))
+        else:
+            occupied = np.zeros((0, 3))
+        self._occupied = PointIndex(occupied, self.p.padding + resolution * np.sqrt(3) / 2 + 1e-6)
+
+    def set_boxes(self, boxes: np.ndarray) -> None:
+        """Axis-aligned boxes ``(N, 6)`` rows ``(min_xyz, max_xyz)``."""
+        self._boxes = np.ascontiguousarray(boxes, float).reshape(-1, 6)
+        self._box_objects = [
+            fcl.CollisionObject(fcl.Box(*(b[3:] - b[:3])), fcl.Transform(0.5 * (b[:3] + b[3:]))) for b in self._boxes
+        ]
+
+    def set_sces(self, x: np.ndarray, radius: np.ndarray, cov: np.ndarray, u: np.ndarray) -> None:
+        """SCE envelopes as spheres: part radius + padding + ``k σ_max`` (capped), for SCEs certain enough."""
+        p = self.p
+        keep = np.asarray(u) >= p.sce_min_certainty
+        if not keep.any():
+            self.spheres = np.zeros((0, 4))
+            return
+        sigma = np.sqrt(np.linalg.eigvalsh(np.asarray(cov)[keep, 0])[:, -1])
+        grown = np.asarray(radius)[keep] + p.sce_padding + np.minimum(p.sce_sigmas * sigma, p.sce_max_growth)
+        self.spheres = np.ascontiguousarray(np.column_stack([np.asarray(x)[keep], grown]))
+
+    def _fcl_hit(self, k: int, cap: np.ndarray, others: list[fcl.CollisionObject]) -> bool:
+        obj = self._objects[k]
+        obj.setTransform(fcl.Transform(_frame_along(cap[None, :3], cap[None, 3:6])[0], 0.5 * (cap[:3] + cap[3:6])))
+        return any(fcl.collide(obj, other, self._request, fcl.CollisionResult()) for other in others)
+
+    def collides_one(self, q: np.ndarray) -> bool:
+        """Whether a checked link of configuration ``q`` touches an SCE envelope, the map or a box."""
+        self.checks += 1
+        caps = self.arm.capsules_at(q)[self.links]
+        m = self._occupied
+        flags = broad_phase(
+            caps, self.spheres, m.points, m.reach, m.lo, m.block, m.dims, m.starts, self._boxes, self.p.padding
+        )
+        if flags[0] < 0:
+            return True
+        for k in np.flatnonzero(flags):
+            others = ([self._octree] if flags[k] & 1 else []) + (self._box_objects if flags[k] & 2 else [])
+            if self._fcl_hit(k, caps[k], others):
+                return True
+        return False
+
+    def collides(self, q: np.ndarray) -> np.ndarray:
+        """Per configuration of ``q`` ``(N, nq)``: :meth:`collides_one`."""
+        return np.array([self.collides_one(x) for x in np.atleast_2d(q)], bool)
+
+    def first_collision(self, q: np.ndarray) -> int:
+        """Index of the first colliding configuration of a sequence, or −1 (stops at the first hit)."""
+        for n, x in enumerate(np.atleast_2d(q)):
+            if self.collides_one(x):
+                return n
+        return -1
+
+
+def plan_path(scene: CollisionScene, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+    """A collision-free joint path ``(M, nq)`` from ``start`` to ``goal`` by RRTConnect, simplified; ``None`` if
+    the start or goal is in collision or no exact solution is found within ``plan_time``."""
+    p, arm = scene.p, scene.arm
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    if scene.collides(np.stack([start, goal])).any():
+        return None
+    n = arm.nq
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    lo = np.maximum(arm.lower, np.minimum(start, goal) - p.joint_range)
+    hi = np.minimum(arm.upper, np.maximum(start, goal) + p.joint_range)
+    for j in range(n):
+        bounds.setLow(j, float(lo[j]))
+        bounds.setHigh(j, float(hi[j]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+
+    def valid(state: ob.State) -> bool:
+        return not scene.collides_one(np.array([state[j] for j in range(n)]))
+
+    setup.setStateValidityChecker(valid)
+    info = setup.getSpaceInformation()
+    info.setStateValidityCheckingResolution(p.resolution / space.getMaximumExtent())
+    planner = og.RRTConnect(info)
+    planner.setRange(p.rrt_range)
+    setup.setPlanner(planner)
+    s, g = space.allocState(), space.allocState()
+    for j in range(n):
+        s[j], g[j] = float(start[j]), float(goal[j])
+    setup.setStartAndGoalStates(s, g)
+    if not setup.solve(p.plan_time) or not setup.haveExactSolutionPath():
+        return None
+    setup.simplifySolution(p.simplify_time)
+    path = setup.getSolutionPath()
+    return np.array([[path.getState(k)[j] for j in range(n)] for k in range(path.getStateCount())])

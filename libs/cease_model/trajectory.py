@@ -1,0 +1,158 @@
+"""Joint trajectories: uniformly sampled, time-parameterised within joint speed and acceleration limits.
+
+A :class:`SampledTrajectory` is ``q`` at ``t0 + k dt`` (linear between samples, held after the end). It is what the
+planner publishes and the arm driver follows. Paths are parameterised by TOPP-RA (``toppra``) and checked after;
+a straight segment can also be given a minimum-jerk profile of a set duration (the nominal schedule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint
+
+from .checks import as_finite
+
+toppra.setup_logging("WARNING")
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint speed (rad/s) and acceleration (rad/s²) limits."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+    def scaled(self, velocity_scale: float, acceleration_scale: float = 1.0) -> JointLimits:
+        return JointLimits(self.velocity * velocity_scale, self.acceleration * acceleration_scale)
+
+
+@dataclass(frozen=True)
+class SampledTrajectory:
+    """``q[k]`` at ``t0 + k dt`` (seconds on the cell's clock)."""
+
+    t0: float
+    dt: float
+    q: np.ndarray
+
+    @property
+    def end(self) -> float:
+        return self.t0 + self.dt * (len(self.q) - 1)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.q[-1]
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        """Configurations ``(N, nq)`` at times ``t`` (held at the ends)."""
+        s = np.clip((np.atleast_1d(np.asarray(t, float)) - self.t0) / self.dt, 0.0, len(self.q) - 1)
+        k = np.minimum(s.astype(np.int64), len(self.q) - 2) if len(self.q) > 1 else np.zeros(len(s), np.int64)
+        frac = (s - k)[:, None]
+        nxt = np.minimum(k + 1, len(self.q) - 1)
+        return self.q[k] * (1.0 - frac) + self.q[nxt] * frac
+
+    def velocity(self, t: float) -> np.ndarray:
+        """Joint velocity at ``t`` (the slope of the sample interval containing it; zero after the end)."""
+        if t >= self.end or len(self.q) < 2:
+            return np.zeros(self.q.shape[1])
+        k = int(np.clip((t - self.t0) // self.dt, 0, len(self.q) - 2))
+        return (self.q[k + 1] - self.q[k]) / self.dt
+
+    def then(self, tail: SampledTrajectory) -> SampledTrajectory:
+        """This trajectory followed by ``tail``, which must start where and when this one ends (same ``dt``)."""
+        if abs(tail.dt - self.dt) > 1e-12 or abs(tail.t0 - self.end) > 1e-6 or np.abs(tail.q[0] - self.goal).max() > 1e-6:
+            raise ValueError("tail: must start at this trajectory's end (time, configuration) with the same dt")
+        return SampledTrajectory(self.t0, self.dt, np.concatenate([self.q, tail.q[1:]]))
+
+
+def hold(q: np.ndarray, t0: float, dt: float = 0.01) -> SampledTrajectory:
+    """Stand still at ``q``."""
+    return SampledTrajectory(t0, dt, np.asarray(q, float)[None, :].copy())
+
+
+def min_jerk_segment(
+    q0: np.ndarray, q1: np.ndarray, duration: float, limits: JointLimits, t0: float, dt: float = 0.01
+) -> SampledTrajectory:
+    """Straight joint-space segment rest to rest with the minimum-jerk profile ``s = 10τ³ − 15τ⁴ + 6τ⁵``, lasting
+    ``duration`` or longer if the limits need it (peak speed ``1.875 Δ/T``, peak acceleration ``5.774 Δ/T²``)."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    delta = np.abs(q1 - q0)
+    need = max(
+        float(np.max(1.875 * delta / limits.velocity)), float(np.max(np.sqrt(5.7735 * delta / limits.acceleration)))
+    )
+    duration = max(duration, need, dt)
+    tau = np.append(np.arange(0.0, duration, dt), duration) / duration
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    q = q0 + s[:, None] * (q1 - q0)
+    return resample(np.append(np.arange(0.0, duration, dt), duration), q, t0, dt)
+
+
+def resample(times: np.ndarray, q: np.ndarray, t0: float, dt: float) -> SampledTrajectory:
+    """Samples at ``times`` (from 0) on the uniform clock ``t0 + k dt``, the last one included."""
+    n = int(np.ceil(times[-1] / dt - 1e-9)) + 1
+    grid = np.minimum(np.arange(n) * dt, times[-1])
+    qs = np.stack([np.interp(grid, times, q[:, j]) for j in range(q.shape[1])], axis=-1)
+    return SampledTrajectory(t0, dt, qs)
+
+
+def densify(path: np.ndarray, step: float) -> np.ndarray:
+    """Waypoints ``(M, nq)`` with extra points so that no step exceeds ``step`` (rad, max-norm)."""
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(int(np.ceil(np.max(np.abs(b - a)) / step)), 1)
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)
+
+
+# TOPP-RA meets its constraints at its grid points; between them the spline's curvature can push the sampled speed
+# or acceleration a few percent over, so it is given this share of the limits
+TOPP_LIMIT_SHARE = 0.95
+
+
+def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: float = 0.01) -> SampledTrajectory:
+    """Time-optimal rest-to-rest motion along a joint path within the limits (TOPP-RA through a spline of the
+    densified path). Raises ``ValueError`` if TOPP-RA finds no parameterisation."""
+    path = as_finite("path", np.asarray(path, float))
+    dense = densify(path, 0.05)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
+    keep = np.r_[True, np.diff(arc) > 1e-9]
+    dense, arc = dense[keep], arc[keep]
+    if len(dense) < 2:
+        return hold(path[-1], t0, dt)
+    spline = toppra.SplineInterpolator(arc, dense)
+    v_max, a_max = TOPP_LIMIT_SHARE * limits.velocity, TOPP_LIMIT_SHARE * limits.acceleration
+    vel = np.stack([-v_max, v_max], axis=-1)
+    acc = np.stack([-a_max, a_max], axis=-1)
+    constraints = [toppra.constraint.JointVelocityConstraint(vel), toppra.constraint.JointAccelerationConstraint(acc)]
+    algo = toppra.algorithm.TOPPRA(constraints, spline, parametrizer="ParametrizeConstAccel")
+    traj = algo.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise ValueError("path: TOPP-RA found no time parameterisation within the limits")
+    times = np.append(np.arange(0.0, traj.duration, dt), traj.duration)
+    q = traj(times)
+    q[-1] = dense[-1]
+    return resample(times, q, t0, dt)
+
+
+def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> SampledTrajectory:
+    """Stop on the geometric path of ``traj`` from time ``t``: the path speed falls linearly to zero over
+    ``T = max_j |q̇_j| / a_j`` (a category-2 stop along the path), then holds. Returns the motion from ``t``."""
+    qd = traj.velocity(t)
+    brake = float(np.max(np.abs(qd) / limits.acceleration))
+    n = max(int(np.ceil(brake / traj.dt)), 1)
+    tau = np.arange(n + 1) * traj.dt
+    travelled = tau - 0.5 * tau**2 / max(brake, 1e-9)  # path time covered at speed 1 − τ/T
+    q = traj(t + np.minimum(travelled, 0.5 * brake))
+    return SampledTrajectory(t, traj.dt, q)
+
+
+def within_limits(traj: SampledTrajectory, limits: JointLimits, tolerance: float = 1.05) -> bool:
+    """Whether the sampled speeds and accelerations stay within ``tolerance`` × the limits."""
+    if len(traj.q) < 3:
+        return True
+    v = np.diff(traj.q, axis=0) / traj.dt
+    a = np.diff(v, axis=0) / traj.dt
+    return bool(np.all(np.abs(v) <= limits.velocity * tolerance) and np.all(np.abs(a) <= limits.acceleration * tolerance))

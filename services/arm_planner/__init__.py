@@ -1,0 +1,1 @@
+"""The arm planner service."""

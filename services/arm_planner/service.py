@@ -1,0 +1,224 @@
+"""Arm planner: an octree of what the cameras saw, the arm's trajectory checked against it and the SCEs, and Bi-RRT
+replanning around what blocks it.
+
+The task is the scenario's waypoint schedule: segment ``k`` goes from waypoint ``k`` to ``k + 1`` in the scenario's
+time (a minimum-jerk straight line, the *original*). At ``check_hz`` the rest of the current trajectory (up to
+``lookahead``) is checked against the map, the SCE envelopes and the table; it is also blocked when the tracker's
+CPE of the arm's plan exceeds ``cpe_threshold``. A blocked trajectory is replaced by: brake along it, then an
+RRTConnect path from the stop to the segment's goal, time-parameterised within the joint limits (*replan*). No
+path: the brake alone (*stop*), retried every check until a path exists. Trajectories start where the arm is, so
+the driver never jumps.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cease_model.arm import ArmModel
+from cease_model.geometry import capsule_clearance
+from cease_model.octree import OccupancyMap, OctreeParams
+from cease_model.planning import CollisionScene, PlannerParams, plan_path
+from cease_model.trajectory import (
+    JointLimits,
+    SampledTrajectory,
+    brake_along,
+    hold,
+    min_jerk_segment,
+    time_parameterize,
+)
+from cease_runtime.bus import Message, Node, QoS
+
+log = logging.getLogger("cease.arm_planner")
+
+@dataclass(frozen=True)
+class ArmPlannerParams:
+    waypoints: np.ndarray
+    times: np.ndarray
+    loop: bool
+    limits: JointLimits
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    octree: OctreeParams = OctreeParams()
+    planner: PlannerParams = PlannerParams()
+    check_hz: float = 10.0
+    lookahead: float = 2.0  # s of the trajectory checked each time
+    check_dt: float = 0.05  # s between checked configurations
+    cpe_threshold: float = 0.5
+    cpe_holdoff: float = 1.0  # s after a replan before the CPE alone may trigger another
+    goal_tolerance: float = 0.02  # rad
+    box_padding: float = 0.03  # cloud points this close to a known box are the box
+    self_padding: float = 0.05  # cloud points this close to the arm are the arm
+    republish_hz: float = 2.0
+    dt: float = 0.01
+
+
+class ArmPlanner:
+    def __init__(self, node: Node, params: ArmPlannerParams, arm: ArmModel) -> None:
+        self.node, self.p, self.arm = node, params, arm
+        self.map = OccupancyMap(params.octree)
+        self.scene = CollisionScene(arm, params.planner)
+        self.scene.set_boxes(params.boxes)
+        self.map_dirty = False
+        self.q: np.ndarray | None = None
+        self.driver: dict | None = None
+        self.cpe = 0.0
+        self.segment = 0
+        self.trajectory: SampledTrajectory | None = None
+        self.kind = ""
+        self.published_at = -np.inf
+        self.next_id = 1
+        self.last_cpe_replan = -np.inf
+        self.done = False
+        self.counts = {"replans": 0, "no_path": 0, "segments": 0, "blocked_map": 0, "blocked_cpe": 0}
+        self.plan_ms: list[float] = []
+        node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
+        node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND)
+        node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_status, QoS.COMMAND)
+        node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
+        node.timer(1.0 / params.check_hz, self.check)
+        node.timer(1.0 / params.republish_hz, self.republish)
+
+    # inputs -------------------------------------------------------------------------------------------------
+    def on_joint_state(self, msg: Message) -> None:
+        self.q = self.arm.check_configurations(msg.body["q"])[0]
+
+    def on_status(self, msg: Message) -> None:
+        self.driver = msg.body
+
+    def on_sces(self, msg: Message) -> None:
+        b = msg.body
+        self.scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
+        self.cpe = float(b["cpe_total"])
+
+    def on_cloud(self, msg: Message) -> None:
+        """Integrate a rig's cloud: points on known boxes and on the arm itself are dropped first."""
+        points = msg.body["points"].astype(float)
+        boxes, pad = self.p.boxes, self.p.box_padding
+        if len(boxes) and len(points):
+            inside = np.any(
+                np.all(points[:, None] >= boxes[None, :, :3] - pad, axis=-1)
+                & np.all(points[:, None] <= boxes[None, :, 3:] + pad, axis=-1),
+                axis=1,
+            )
+            points = points[~inside]
+        if self.q is not None and len(points):
+            points = points[capsule_clearance(points, self.arm.capsule_segments(self.q)[0]) > self.p.self_padding]
+        self.map.insert(msg.body["camera_position"], points, self.node.now())
+        self.map_dirty = True
+
+    # planning -----------------------------------------------------------------------------------------------
+    def _goal(self, segment: int) -> tuple[np.ndarray, float]:
+        w, t = self.p.waypoints, self.p.times
+        k = segment % (len(w) - 1)
+        return w[k + 1], float(t[k + 1] - t[k])
+
+    def _publish(self, traj: SampledTrajectory, kind: str) -> None:
+        self.trajectory, self.kind, self.published_at = traj, kind, self.node.now()
+        body = {
+            "id": self.next_id,
+            "kind": kind,
+            "segment": self.segment,
+            "t0_ns": int(round(traj.t0 * 1e9)),
+            "dt": traj.dt,
+            "q": traj.q,
+        }
+        self.next_id += 1
+        self.node.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+        if kind == "original":
+            self.node.publish("original", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+
+    def republish(self) -> None:
+        """The current trajectory again (a restarted driver or monitor catches up; the driver ignores repeats)."""
+        if self.trajectory is not None:
+            body = {
+                "id": self.next_id - 1,
+                "kind": self.kind,
+                "segment": self.segment,
+                "t0_ns": int(round(self.trajectory.t0 * 1e9)),
+                "dt": self.trajectory.dt,
+                "q": self.trajectory.q,
+            }
+            self.node.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+
+    def refresh_map(self) -> None:
+        if self.map_dirty:
+            data, _ = self.map.octomap_binary()
+            self.scene.set_map(data, self.p.octree.octomap_resolution, self.map.occupied_centres())
+            self.map_dirty = False
+
+    def start_segment(self, now: float) -> None:
+        goal, duration = self._goal(self.segment)
+        self.counts["segments"] += 1
+        self._publish(min_jerk_segment(self.q, goal, duration, self.p.limits, now, self.p.dt), "original")
+
+    def blocked(self, now: float) -> str:
+        """Why the rest of the current trajectory may not be followed ('' if it may)."""
+        traj = self.trajectory
+        t = np.arange(now, min(now + self.p.lookahead, traj.end) + self.p.check_dt, self.p.check_dt)
+        if self.scene.first_collision(traj(t)) >= 0:
+            self.counts["blocked_map"] += 1
+            return "collision"
+        if self.cpe > self.p.cpe_threshold and now - self.last_cpe_replan >= self.p.cpe_holdoff and now < traj.end:
+            self.counts["blocked_cpe"] += 1
+            self.last_cpe_replan = now
+            return "cpe"
+        return ""
+
+    def replan(self, now: float, why: str) -> None:
+        """Brake along the current trajectory (or stay, if the driver holds the arm), then a new path from the stop to
+        the segment's goal; only the brake when no path exists."""
+        goal, _ = self._goal(self.segment)
+        if self.driver_holding(now):
+            brake = hold(self.q, now, self.p.dt)
+        else:
+            brake = brake_along(self.trajectory, now, self.p.limits)
+        t0 = time.perf_counter()
+        path = plan_path(self.scene, brake.goal, goal)
+        tail = None
+        if path is not None:
+            tail = time_parameterize(path, self.p.limits, brake.end, self.p.dt)
+            if self.scene.first_collision(tail.q[:: max(int(self.p.check_dt / self.p.dt), 1)]) >= 0:
+                tail = None  # the smoothed motion cuts a corner into an obstacle: wait for the next check
+        self.plan_ms.append((time.perf_counter() - t0) * 1e3)
+        log.info("replan at %.2f s (%s): %s in %.0f ms", now, why, "no path" if tail is None else "ok", self.plan_ms[-1])
+        if tail is None:
+            self.counts["no_path"] += 1
+            if self.kind != "stop":
+                self._publish(brake, "stop")
+            return
+        self.counts["replans"] += 1
+        self._publish(brake.then(tail), "replan")
+
+    def driver_holding(self, now: float) -> bool:
+        """The driver holds the arm before our trajectory is over (it refused it or a protective stop braked it)."""
+        settled = now - self.published_at > 0.3  # its status after our last trajectory has arrived
+        return self.driver is not None and self.driver["mode"] == "holding" and now < self.trajectory.end and settled
+
+    def check(self) -> None:
+        if self.q is None or self.done:
+            return
+        now = self.node.now()
+        if self.trajectory is None:
+            self.start_segment(now)
+            return
+        self.refresh_map()
+        goal, _ = self._goal(self.segment)
+        arrived = now >= self.trajectory.end and np.max(np.abs(self.q - goal)) <= self.p.goal_tolerance
+        if arrived and self.kind != "stop":
+            self.segment += 1
+            if not self.p.loop and self.segment >= len(self.p.waypoints) - 1:
+                self.done = True
+                return
+            self.start_segment(now)
+            return
+        if self.driver is not None and self.driver["stopped_by"]:
+            return  # a protective stop holds the arm; plan again once it is released
+        if self.kind == "stop" or self.driver_holding(now):
+            self.replan(now, "retry")
+            return
+        why = self.blocked(now)
+        if why:
+            self.replan(now, why)
