@@ -122,6 +122,7 @@ def run_scenario_command(args: argparse.Namespace) -> int:
     (args.out / f"{scenario.name}.json").write_text(json.dumps(report, indent=2) + "\n")
     replans = [t for t, k in metric.events if k in ("replan", "stop")]
     title = f"{scenario.name}, {args.policy}: CPE and end-effector paths"
-    cpe_and_paths(metric.cpe, replans, metric.original_tcp, np.array(metric.tcp), title, args.out / f"{scenario.name}.png")
+    figure = args.out / f"{scenario.name}.png"
+    cpe_and_paths(metric.cpe, replans, metric.original_tcp, np.array(metric.tcp), title, figure)
     print(f"wrote {args.out / (scenario.name + '.json')}, {args.out / (scenario.name + '.png')}")
     return 0

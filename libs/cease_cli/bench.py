@@ -23,6 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     coos.set_defaults(run=run_coos)
     register_pipeline(kinds)
     register_servo(kinds)
+    planner = kinds.add_parser("planner", help="replanning time and octree update time on the avoidance scenes")
+    planner.add_argument("--trials", type=int, default=3, help="jittered hands per position A-D (default 3)")
+    planner.add_argument("--frames", type=int, default=5, help="frames per rig into each map (default 5)")
+    planner.add_argument("--seed", type=int, default=0)
+    planner.add_argument("--json", action="store_true", help="print one JSON object")
+    planner.set_defaults(run=run_planner)
 
 
 def run_coos(args: argparse.Namespace) -> int:
@@ -175,4 +181,24 @@ def run_servo(args: argparse.Namespace) -> int:
                 f"faults {r['faults']:.0%}: {r['cycles_per_s']:.0f} head cycles/s (sync write + sync read of both "
                 f"servos), {r['failed_reads']} failed reads of {r['cycles']}, {r['injected']} faults injected"
             )
+    return 0
+
+
+def run_planner(args: argparse.Namespace) -> int:
+    from cease_sim.planner_bench import planner_bench
+
+    if not (1 <= args.trials <= 50 and 1 <= args.frames <= 100):
+        raise ValueError(f"--trials/--frames: need 1..50 and 1..100, got {args.trials}, {args.frames}")
+    r = planner_bench(args.trials, args.frames, args.seed)
+    if args.json:
+        print(json.dumps(r))
+    else:
+        rp, oc, ex = r["replan_ms"], r["octree_update_ms"], r["map_export_ms"]
+        print(
+            f"replanning: p50 {rp['p50']:.1f} ms, p95 {rp['p95']:.1f} ms over {rp['n']} replans "
+            f"({r['replan_failures']} without a path); octree update per frame: p50 {oc['p50']:.2f} ms, "
+            f"p95 {oc['p95']:.2f} ms ({r['cloud_points']} points, {oc['n']} frames; perception's cloud before it "
+            f"p50 {r['cloud_ms']['p50']:.2f} ms); map export to FCL: p50 {ex['p50']:.1f} ms; the hand blocks the "
+            f"straight path in {r['straight_path_blocked']} scenes"
+        )
     return 0

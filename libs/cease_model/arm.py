@@ -106,7 +106,13 @@ class ArmModel:
     def capsules_at(self, q: np.ndarray) -> np.ndarray:
         """Link capsules ``(C, 7)`` of one configuration, unchecked (the planner's hot path; see ``link_kernels``)."""
         return chain_capsules(
-            np.asarray(q, float), self._rot0, self._trans0, self._parents, self._cap_joint, self._cap_a, self._cap_b,
+            np.asarray(q, float),
+            self._rot0,
+            self._trans0,
+            self._parents,
+            self._cap_joint,
+            self._cap_a,
+            self._cap_b,
             self.radii,
         )
 

@@ -68,7 +68,6 @@ class PointIndex:
         self.starts = np.searchsorted(flat[order], np.arange(int(np.prod(self.dims)) + 1)).astype(np.int64)
 
 
-
 @numba.njit(cache=True)
 def _near_points(a, b, r, points, lo, block, dims, starts):  # pragma: no cover - compiled
     """Whether a point lies within ``r`` of segment ``a b``, visiting only the blocks its grown box covers."""

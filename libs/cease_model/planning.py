@@ -16,8 +16,9 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .arm import ArmModel
-from .geometry import unit
+from .geometry import capsule_clearance, unit
 from .link_kernels import PointIndex, broad_phase
+from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
 ou.setLogLevel(ou.LOG_WARN)
 ou.RNG.setSeed(1)  # OMPL takes one seed per process, before its first sample; planning is time-limited anyway
@@ -94,6 +95,10 @@ class CollisionScene:
     def set_sces(self, x: np.ndarray, radius: np.ndarray, cov: np.ndarray, u: np.ndarray) -> None:
         """SCE envelopes as spheres: part radius + padding + ``k σ_max`` (capped), for SCEs certain enough."""
         p = self.p
+        n = len(u)
+        for name, value, shape in (("x", x, (n, 3)), ("radius", radius, (n,)), ("cov", cov, (n, 4, 3, 3))):
+            if np.shape(value) != shape:
+                raise ValueError(f"{name}: shape {np.shape(value)} for {n} SCEs, expected {shape}")
         keep = np.asarray(u) >= p.sce_min_certainty
         if not keep.any():
             self.spheres = np.zeros((0, 4))
@@ -171,3 +176,30 @@ def plan_path(scene: CollisionScene, start: np.ndarray, goal: np.ndarray) -> np.
     setup.simplifySolution(p.simplify_time)
     path = setup.getSolutionPath()
     return np.array([[path.getState(k)[j] for j in range(n)] for k in range(path.getStateCount())])
+
+
+def path_motion(
+    scene: CollisionScene, start: np.ndarray, goal: np.ndarray, limits: JointLimits, t0: float, dt: float = 0.01
+) -> SampledTrajectory | None:
+    """A planned path from ``start`` (at rest) to ``goal``, time-parameterised from ``t0`` and checked again at
+    every fifth sample (the smoothed motion may cut a corner of the path); ``None`` if either fails."""
+    path = plan_path(scene, start, goal)
+    if path is None:
+        return None
+    motion = time_parameterize(path, limits, t0, dt)
+    return None if scene.first_collision(motion.q[::5]) >= 0 else motion
+
+
+def drop_known_points(
+    points: np.ndarray, boxes: np.ndarray, box_padding: float, arm_caps: np.ndarray, self_padding: float
+) -> np.ndarray:
+    """Cloud points that are neither on a known box (grown by ``box_padding``) nor within ``self_padding`` of the
+    arm's capsules (``(C, 7)``): what is left for the octree."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    if len(boxes) and len(points):
+        inside = np.all(points[:, None] >= boxes[None, :, :3] - box_padding, axis=-1)
+        inside &= np.all(points[:, None] <= boxes[None, :, 3:] + box_padding, axis=-1)
+        points = points[~inside.any(axis=1)]
+    if len(arm_caps) and len(points):
+        points = points[capsule_clearance(points, arm_caps) > self_padding]
+    return points

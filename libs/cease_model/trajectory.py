@@ -7,6 +7,7 @@ a straight segment can also be given a minimum-jerk profile of a set duration (t
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +64,8 @@ class SampledTrajectory:
 
     def then(self, tail: SampledTrajectory) -> SampledTrajectory:
         """This trajectory followed by ``tail``, which must start where and when this one ends (same ``dt``)."""
-        if abs(tail.dt - self.dt) > 1e-12 or abs(tail.t0 - self.end) > 1e-6 or np.abs(tail.q[0] - self.goal).max() > 1e-6:
+        joined = abs(tail.t0 - self.end) <= 1e-6 and np.abs(tail.q[0] - self.goal).max() <= 1e-6
+        if abs(tail.dt - self.dt) > 1e-12 or not joined:
             raise ValueError("tail: must start at this trajectory's end (time, configuration) with the same dt")
         return SampledTrajectory(self.t0, self.dt, np.concatenate([self.q, tail.q[1:]]))
 
@@ -101,7 +103,7 @@ def resample(times: np.ndarray, q: np.ndarray, t0: float, dt: float) -> SampledT
 def densify(path: np.ndarray, step: float) -> np.ndarray:
     """Waypoints ``(M, nq)`` with extra points so that no step exceeds ``step`` (rad, max-norm)."""
     out = [path[:1]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(int(np.ceil(np.max(np.abs(b - a)) / step)), 1)
         out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
     return np.concatenate(out)
@@ -109,7 +111,7 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
 
 # TOPP-RA meets its constraints at its grid points; between them the spline's curvature can push the sampled speed
 # or acceleration a few percent over, so it is given this share of the limits
-TOPP_LIMIT_SHARE = 0.95
+TOPP_LIMIT_SHARE = 0.9
 
 
 def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: float = 0.01) -> SampledTrajectory:
@@ -138,13 +140,22 @@ def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: floa
 
 
 def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> SampledTrajectory:
-    """Stop on the geometric path of ``traj`` from time ``t``: the path speed falls linearly to zero over
-    ``T = max_j |q̇_j| / a_j`` (a category-2 stop along the path), then holds. Returns the motion from ``t``."""
-    qd = traj.velocity(t)
-    brake = float(np.max(np.abs(qd) / limits.acceleration))
+    """Stop on the geometric path of ``traj`` from time ``t`` (a category-2 stop along the path): the path speed
+    ``τ̇`` falls linearly from 1 to 0 over ``T``, so the joint acceleration is ``q″ τ̇² − q′ / T``; ``T`` is the
+    shortest with ``|q′| / T + |q″| ≤ a`` on the stretch covered (path time ``T / 2``). Returns the motion from
+    ``t``."""
+    qd = np.abs(traj.velocity(t))
+    if not qd.any():
+        return SampledTrajectory(t, traj.dt, traj(t))
+    brake = float(np.max(qd / limits.acceleration))
+    for _ in range(3):
+        ahead = traj(t + np.arange(-1, int(np.ceil(0.5 * brake / traj.dt)) + 2) * traj.dt)
+        qdd = np.abs(np.diff(ahead, 2, axis=0)).max(axis=0) / traj.dt**2
+        spare = np.maximum(limits.acceleration - qdd, 0.25 * limits.acceleration)
+        brake = float(np.max(qd / spare))
     n = max(int(np.ceil(brake / traj.dt)), 1)
     tau = np.arange(n + 1) * traj.dt
-    travelled = tau - 0.5 * tau**2 / max(brake, 1e-9)  # path time covered at speed 1 − τ/T
+    travelled = tau - 0.5 * tau**2 / brake  # path time covered at speed 1 − τ/T
     q = traj(t + np.minimum(travelled, 0.5 * brake))
     return SampledTrajectory(t, traj.dt, q)
 
@@ -155,4 +166,5 @@ def within_limits(traj: SampledTrajectory, limits: JointLimits, tolerance: float
         return True
     v = np.diff(traj.q, axis=0) / traj.dt
     a = np.diff(v, axis=0) / traj.dt
-    return bool(np.all(np.abs(v) <= limits.velocity * tolerance) and np.all(np.abs(a) <= limits.acceleration * tolerance))
+    fast = np.abs(v) > limits.velocity * tolerance
+    return not fast.any() and bool(np.all(np.abs(a) <= limits.acceleration * tolerance))

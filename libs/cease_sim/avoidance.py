@@ -98,7 +98,7 @@ class ContactMetric:
         self.original_tcp = segment if self.original_tcp is None else np.concatenate([self.original_tcp, segment])
 
     def on_truth(self, msg: Message) -> None:
-        if msg.stamp_ns * 1e-9 <= self.look_until and RH <= msg.body["counts"].shape[1]:
+        if msg.stamp_ns * 1e-9 <= self.look_until and msg.body["counts"].shape[1] >= RH:
             self.hand_seen_early |= bool((msg.body["counts"][:, RH - 1] >= self.min_pixels).any())
 
     def on_sces(self, msg: Message) -> None:

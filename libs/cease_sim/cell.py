@@ -16,8 +16,8 @@ from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.coos import Coos, CoosParams
 from cease_model.policies import working_volume_centre
 from cease_model.safe_region import SafeRegionGrid
-from cease_runtime.bus import Node
 from cease_model.trajectory import JointLimits
+from cease_runtime.bus import Node
 from services.arm_driver.service import ArmDriver, ArmDriverParams
 from services.arm_planner.service import ArmPlanner, ArmPlannerParams
 from services.perception.service import Perception, PerceptionParams

@@ -137,6 +137,4 @@ def run_coverage(
         observers["recorder"] = lambda node: Recorder(node, cell, record)
     run = run_lockstep(cell, duration, observers, progress)
     metric = run.observers["metric"]
-    return CoverageRun(
-        metric.coverage(), metric.frames, metric.cpe_t, metric.cpe, run.wall_s, duration, run.status
-    )
+    return CoverageRun(metric.coverage(), metric.frames, metric.cpe_t, metric.cpe, run.wall_s, duration, run.status)

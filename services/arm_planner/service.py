@@ -19,20 +19,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.geometry import capsule_clearance
 from cease_model.octree import OccupancyMap, OctreeParams
-from cease_model.planning import CollisionScene, PlannerParams, plan_path
+from cease_model.planning import CollisionScene, PlannerParams, drop_known_points, path_motion
 from cease_model.trajectory import (
     JointLimits,
     SampledTrajectory,
     brake_along,
     hold,
     min_jerk_segment,
-    time_parameterize,
 )
 from cease_runtime.bus import Message, Node, QoS
 
 log = logging.getLogger("cease.arm_planner")
+
 
 @dataclass(frozen=True)
 class ArmPlannerParams:
@@ -41,8 +40,8 @@ class ArmPlannerParams:
     loop: bool
     limits: JointLimits
     boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
-    octree: OctreeParams = OctreeParams()
-    planner: PlannerParams = PlannerParams()
+    octree: OctreeParams = field(default_factory=OctreeParams)
+    planner: PlannerParams = field(default_factory=PlannerParams)
     check_hz: float = 10.0
     lookahead: float = 2.0  # s of the trajectory checked each time
     check_dt: float = 0.05  # s between checked configurations
@@ -69,6 +68,7 @@ class ArmPlanner:
         self.trajectory: SampledTrajectory | None = None
         self.kind = ""
         self.published_at = -np.inf
+        self.body: dict | None = None
         self.next_id = 1
         self.last_cpe_replan = -np.inf
         self.done = False
@@ -95,17 +95,9 @@ class ArmPlanner:
 
     def on_cloud(self, msg: Message) -> None:
         """Integrate a rig's cloud: points on known boxes and on the arm itself are dropped first."""
-        points = msg.body["points"].astype(float)
-        boxes, pad = self.p.boxes, self.p.box_padding
-        if len(boxes) and len(points):
-            inside = np.any(
-                np.all(points[:, None] >= boxes[None, :, :3] - pad, axis=-1)
-                & np.all(points[:, None] <= boxes[None, :, 3:] + pad, axis=-1),
-                axis=1,
-            )
-            points = points[~inside]
-        if self.q is not None and len(points):
-            points = points[capsule_clearance(points, self.arm.capsule_segments(self.q)[0]) > self.p.self_padding]
+        caps = self.arm.capsule_segments(self.q)[0] if self.q is not None else np.zeros((0, 7))
+        p = self.p
+        points = drop_known_points(msg.body["points"], p.boxes, p.box_padding, caps, p.self_padding)
         self.map.insert(msg.body["camera_position"], points, self.node.now())
         self.map_dirty = True
 
@@ -117,31 +109,23 @@ class ArmPlanner:
 
     def _publish(self, traj: SampledTrajectory, kind: str) -> None:
         self.trajectory, self.kind, self.published_at = traj, kind, self.node.now()
-        body = {
+        self.body = {
             "id": self.next_id,
             "kind": kind,
             "segment": self.segment,
-            "t0_ns": int(round(traj.t0 * 1e9)),
+            "t0_ns": round(traj.t0 * 1e9),
             "dt": traj.dt,
             "q": traj.q,
         }
         self.next_id += 1
-        self.node.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+        self.node.publish("trajectory", "cease/arm_trajectory/v1", self.body, QoS.COMMAND)
         if kind == "original":
-            self.node.publish("original", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+            self.node.publish("original", "cease/arm_trajectory/v1", self.body, QoS.COMMAND)
 
     def republish(self) -> None:
         """The current trajectory again (a restarted driver or monitor catches up; the driver ignores repeats)."""
-        if self.trajectory is not None:
-            body = {
-                "id": self.next_id - 1,
-                "kind": self.kind,
-                "segment": self.segment,
-                "t0_ns": int(round(self.trajectory.t0 * 1e9)),
-                "dt": self.trajectory.dt,
-                "q": self.trajectory.q,
-            }
-            self.node.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND)
+        if self.body is not None:
+            self.node.publish("trajectory", "cease/arm_trajectory/v1", self.body, QoS.COMMAND)
 
     def refresh_map(self) -> None:
         if self.map_dirty:
@@ -176,14 +160,10 @@ class ArmPlanner:
         else:
             brake = brake_along(self.trajectory, now, self.p.limits)
         t0 = time.perf_counter()
-        path = plan_path(self.scene, brake.goal, goal)
-        tail = None
-        if path is not None:
-            tail = time_parameterize(path, self.p.limits, brake.end, self.p.dt)
-            if self.scene.first_collision(tail.q[:: max(int(self.p.check_dt / self.p.dt), 1)]) >= 0:
-                tail = None  # the smoothed motion cuts a corner into an obstacle: wait for the next check
+        tail = path_motion(self.scene, brake.goal, goal, self.p.limits, brake.end, self.p.dt)
         self.plan_ms.append((time.perf_counter() - t0) * 1e3)
-        log.info("replan at %.2f s (%s): %s in %.0f ms", now, why, "no path" if tail is None else "ok", self.plan_ms[-1])
+        outcome = "no path" if tail is None else "ok"
+        log.info("replan at %.2f s (%s): %s in %.0f ms", now, why, outcome, self.plan_ms[-1])
         if tail is None:
             self.counts["no_path"] += 1
             if self.kind != "stop":

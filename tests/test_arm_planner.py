@@ -1,0 +1,138 @@
+"""The arm planner and driver as services on the lockstep bus, with a stand-in perception publishing clouds."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from cease_model.arm import load_jaka_zu7
+from cease_model.octree import OccupancyMap
+from cease_model.planning import CollisionScene, PlannerParams
+from cease_model.trajectory import JointLimits
+from cease_runtime.bus import Message, Node, QoS
+from cease_runtime.lockstep import LockstepTransport
+from services.arm_driver.service import ArmDriver, ArmDriverParams
+from services.arm_planner.service import ArmPlanner, ArmPlannerParams
+
+ARM = load_jaka_zu7()
+LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
+START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+CAMERA = np.array([0.0, 0.45, 0.9])
+
+
+@dataclass
+class Log:
+    q: list = field(default_factory=list)
+    kinds: list = field(default_factory=list)
+    status: list = field(default_factory=list)
+
+    def attach(self, node: Node) -> None:
+        node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_q, QoS.COMMAND)
+        node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_traj, QoS.COMMAND)
+        node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_status, QoS.COMMAND)
+
+    def on_q(self, msg: Message) -> None:
+        self.q.append((msg.stamp_ns * 1e-9, msg.body["q"], msg.body["qd"]))
+
+    def on_traj(self, msg: Message) -> None:
+        if not self.kinds or self.kinds[-1][0] != msg.body["id"]:
+            self.kinds.append((msg.body["id"], msg.body["kind"]))
+
+    def on_status(self, msg: Message) -> None:
+        self.status.append((msg.stamp_ns * 1e-9, msg.body))
+
+
+def _blob(centre, seed=0):
+    return np.asarray(centre) + np.random.default_rng(seed).normal(0, 0.03, (1500, 3))
+
+
+def _run(obstacle: np.ndarray | None, until: float, stop_at: float | None = None):
+    bus = LockstepTransport()
+    params = ArmPlannerParams(np.stack([START, START, GOAL]), np.array([0.0, 0.5, 2.5]), False, LIMITS)
+    driver = ArmDriver(Node(bus, "t", "arm_driver", "main"), ArmDriverParams(START, LIMITS), ARM)
+    planner = ArmPlanner(Node(bus, "t", "arm_planner", "main"), params, ARM)
+    camera = Node(bus, "t", "perception", "left")
+    safety = Node(bus, "t", "safety", "main")
+    log = Log()
+    log.attach(Node(bus, "t", "test", "log"))
+    if obstacle is not None:
+
+        def publish_cloud() -> None:
+            body = {"rig": "left", "points": obstacle.astype(np.float32), "camera_position": CAMERA}
+            camera.publish("obstacle_cloud", "cease/obstacle_cloud/v1", {**body, "frame_stamp_ns": camera.now_ns()})
+
+        bus.every(0.1, publish_cloud)
+    if stop_at is not None:
+        bus.at(
+            int(stop_at * 1e9),
+            lambda: safety.publish(
+                "protective_stop", "cease/protective_stop/v1", {"state": "stop", "reason": "test"}, QoS.COMMAND
+            ),
+        )
+    bus.run_until(until)
+    return log, planner, driver
+
+
+def _touches(obstacle, qs):
+    m = OccupancyMap()
+    m.insert(CAMERA, obstacle, 0.0)
+    scene = CollisionScene(ARM, PlannerParams(padding=0.0))
+    data, _ = m.octomap_binary()
+    scene.set_map(data, 0.02, m.occupied_centres())
+    return scene.first_collision(np.array(qs)) >= 0
+
+
+def test_the_arm_follows_its_original_without_obstacles():
+    log, planner, _ = _run(None, 3.5)
+    assert [k for _, k in log.kinds] == ["original", "original"]  # the dwell, then the sweep
+    np.testing.assert_allclose(log.q[-1][1], GOAL, atol=1e-6)
+    times = np.array([t for t, _, _ in log.q])
+    assert np.median(np.diff(times)) == pytest.approx(0.01)  # 100 Hz
+    assert planner.done
+
+
+def test_a_trajectory_through_an_obstacle_is_replanned_around_it():
+    obstacle = _blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
+    log, planner, _ = _run(obstacle, 6.0)
+    assert "replan" in [k for _, k in log.kinds]
+    qs = [q for _, q, _ in log.q]
+    assert not _touches(obstacle, qs)
+    np.testing.assert_allclose(qs[-1], GOAL, atol=0.02)
+    qd = np.array([v for _, _, v in log.q])
+    assert np.abs(qd).max() <= LIMITS.velocity[0] * 1.01  # no jump between trajectories
+    assert planner.plan_ms and planner.counts["replans"] >= 1
+
+
+def test_no_path_stops_the_arm_before_the_obstacle():
+    obstacle = _blob(ARM.tcp_positions(GOAL)[0])  # the goal itself is blocked
+    log, planner, _ = _run(obstacle, 5.0)
+    assert "stop" in [k for _, k in log.kinds]
+    assert planner.counts["no_path"] >= 1
+    assert not _touches(obstacle, [q for _, q, _ in log.q])
+    assert np.abs(log.q[-1][2]).max() < 1e-6  # at rest
+    assert np.abs(log.q[-1][1] - GOAL).max() > 0.1
+
+
+def test_a_protective_stop_brakes_within_the_limits_and_holds():
+    log, _, driver = _run(None, 3.0, stop_at=1.2)
+    assert driver.mode == "holding" and driver.stopped_by == {"safety/main": "test"}
+    moving = [(t, q, v) for t, q, v in log.q if t >= 1.2]
+    qd = np.array([v for _, _, v in moving])
+    acc = np.abs(np.diff(qd, axis=0)).max() / 0.01
+    assert acc <= LIMITS.acceleration[0] * 1.05
+    still = [v for t, _, v in moving if t > 1.2 + 1.5 / (0.25 * LIMITS.acceleration[0])]  # the longest brake
+    assert np.abs(still).max() < 1e-9
+    modes = [s["mode"] for _, s in log.status]
+    assert "braking" in modes and modes[-1] == "holding"
+
+
+def test_the_driver_refuses_a_trajectory_that_starts_elsewhere():
+    bus = LockstepTransport()
+    driver = ArmDriver(Node(bus, "t", "arm_driver", "main"), ArmDriverParams(START, LIMITS), ARM)
+    planner = Node(bus, "t", "arm_planner", "main")
+    body = {"id": 1, "kind": "replan", "segment": 0, "t0_ns": 0, "dt": 0.01, "q": np.tile(GOAL, (10, 1))}
+    bus.at(int(0.1e9), lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    bus.run_until(0.5)
+    assert driver.trajectory_id == 0 and driver.node.status.rejected["handler"] == 1
+    np.testing.assert_allclose(driver.q, START)

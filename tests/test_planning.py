@@ -1,0 +1,85 @@
+import numpy as np
+import pytest
+
+from cease_model.arm import load_jaka_zu7
+from cease_model.octree import OccupancyMap
+from cease_model.planning import CollisionScene, PlannerParams, plan_path
+from cease_model.trajectory import densify
+
+ARM = load_jaka_zu7()
+START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+TABLE = np.array([[-0.4, -1.0, -0.05, 0.8, 1.0, 0.0]])
+
+
+def _scene_with_blob(centre, n=1500, spread=0.03, seed=0):
+    rng = np.random.default_rng(seed)
+    m = OccupancyMap()
+    m.insert(np.array([0.0, 0.45, 0.9]), np.asarray(centre) + rng.normal(0, spread, (n, 3)), 0.0)
+    scene = CollisionScene(ARM)
+    data, _ = m.octomap_binary()
+    scene.set_map(data, 0.02, m.occupied_centres())
+    scene.set_boxes(TABLE)
+    return scene
+
+
+def test_fast_link_capsules_equal_pinocchios():
+    rng = np.random.default_rng(0)
+    q = rng.uniform(ARM.lower / 4, ARM.upper / 4, (40, 6))
+    np.testing.assert_allclose(np.stack([ARM.capsules_at(x) for x in q]), ARM.capsule_segments(q), atol=1e-12)
+
+
+def test_broad_phase_never_hides_a_contact_fcl_would_find():
+    scene = _scene_with_blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
+    tree = scene._octree
+    rng = np.random.default_rng(1)
+    q = 0.5 * (START + GOAL) + rng.normal(0, 0.25, (300, 6))
+    caps = ARM.capsule_segments(q)[:, scene.links]
+    for n in range(len(q)):
+        brute = any(scene._fcl_hit(k, caps[n, k], [tree, *scene._box_objects]) for k in range(len(scene.links)))
+        assert scene.collides_one(q[n]) == brute
+
+
+def test_a_path_through_an_obstacle_is_flagged_and_planned_around():
+    middle = ARM.tcp_positions(0.5 * (START + GOAL))[0]
+    scene = _scene_with_blob(middle)
+    straight = densify(np.stack([START, GOAL]), 0.02)
+    assert scene.first_collision(straight) > 0
+    path = plan_path(scene, START, GOAL)
+    assert path is not None
+    np.testing.assert_allclose(path[[0, -1]], [START, GOAL])
+    assert scene.first_collision(densify(path, 0.01)) == -1
+
+
+def test_no_path_when_the_goal_is_blocked():
+    scene = _scene_with_blob(ARM.tcp_positions(GOAL)[0])
+    assert plan_path(scene, START, GOAL) is None
+
+
+def test_sce_envelopes_block_and_uncertain_ones_are_left_out():
+    scene = CollisionScene(ARM, PlannerParams())
+    hand = ARM.tcp_positions(GOAL)[0]
+    cov = np.zeros((1, 4, 3, 3))
+    cov[0, 0] = np.eye(3) * 0.01**2
+    scene.set_sces(hand[None], np.array([0.05]), cov, np.array([0.9]))
+    assert scene.collides_one(GOAL) and not scene.collides_one(START)
+    scene.set_sces(hand[None], np.array([0.05]), cov, np.array([0.01]))
+    assert not scene.collides_one(GOAL)
+
+
+def test_the_table_is_a_box_the_links_must_not_enter():
+    scene = CollisionScene(ARM)
+    scene.set_boxes(TABLE)
+    low = START.copy()
+    low[1] = 0.2  # the upper arm lowered to the table
+    assert scene.collides_one(low) and not scene.collides_one(START)
+
+
+@pytest.mark.parametrize("field", ["x", "cov"])
+def test_sce_shapes_must_agree(field):
+    scene = CollisionScene(ARM)
+    x, cov = np.zeros((2, 3)), np.zeros((2, 4, 3, 3))
+    args = {"x": x, "radius": np.ones(2), "cov": cov, "u": np.ones(2)}
+    args[field] = args[field][:1]
+    with pytest.raises(ValueError, match=f"^{field}:"):
+        scene.set_sces(**args)

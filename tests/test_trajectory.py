@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from cease_model.trajectory import (
+    JointLimits,
+    SampledTrajectory,
+    brake_along,
+    min_jerk_segment,
+    time_parameterize,
+    within_limits,
+)
+
+LIMITS = JointLimits(np.full(6, 1.5), np.full(6, 4.0))
+
+
+def test_min_jerk_segment_keeps_the_schedule_and_the_limits():
+    q0, q1 = np.zeros(6), np.array([1.0, -0.5, 0.2, 0, 0, 0])
+    slow = min_jerk_segment(q0, q1, 3.0, LIMITS, 1.0)
+    assert slow.t0 == 1.0 and slow.end == pytest.approx(4.0)
+    np.testing.assert_allclose(slow.q[[0, -1]], [q0, q1])
+    assert within_limits(slow, LIMITS, 1.0)
+    fast = min_jerk_segment(q0, q1, 0.1, LIMITS, 0.0)  # too fast for the limits: stretched
+    assert fast.end > 1.0 and within_limits(fast, LIMITS, 1.0)
+    dwell = min_jerk_segment(q0, q0, 2.0, LIMITS, 0.0)
+    assert dwell.end == pytest.approx(2.0) and np.ptp(dwell.q) == 0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_time_parameterisation_respects_the_limits_and_the_path(seed):
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.uniform(-0.6, 0.6, (4, 6)), axis=0)
+    traj = time_parameterize(path, LIMITS, 2.0)
+    assert within_limits(traj, LIMITS, 1.0)
+    np.testing.assert_allclose(traj.q[0], path[0], atol=1e-6)
+    np.testing.assert_allclose(traj.q[-1], path[-1], atol=1e-9)
+    v = np.diff(traj.q, axis=0) / traj.dt
+    assert np.abs(v[0]).max() < 0.1 and np.abs(v[-1]).max() < 0.2  # from rest, to rest
+    # it is time-optimal-ish: some joint runs near its speed limit somewhere
+    assert np.abs(v).max() > 0.8 * LIMITS.velocity[0]
+
+
+def test_brake_along_stops_on_the_path_within_the_acceleration_limit():
+    line = SampledTrajectory(0.0, 0.01, np.linspace(0, 1, 201)[:, None] * np.ones(6))  # 0.5 rad/s
+    brake = brake_along(line, 0.5, LIMITS)
+    assert brake.t0 == 0.5
+    v = np.diff(brake.q, axis=0) / brake.dt
+    a = np.diff(v, axis=0) / brake.dt
+    assert np.abs(a).max() <= LIMITS.acceleration[0] * 1.01
+    assert np.abs(v[-1]).max() < 0.05
+    stop = brake.goal
+    assert 0.25 <= stop[0] <= 0.25 + 0.5**2 / (2 * 4.0) + 1e-3  # v² / 2a beyond where it was
+    np.testing.assert_allclose(stop, stop[0])  # still on the path
+
+
+def test_then_joins_only_continuous_trajectories():
+    a = SampledTrajectory(0.0, 0.01, np.zeros((11, 6)))
+    b = SampledTrajectory(0.1, 0.01, np.zeros((5, 6)))
+    assert len(a.then(b).q) == 15
+    with pytest.raises(ValueError, match="tail"):
+        a.then(SampledTrajectory(0.1, 0.01, np.ones((5, 6))))
