@@ -31,7 +31,13 @@ def free_port() -> int:
 
 
 def write_deploy(
-    tmp: Path, cell: str, port: int, services_list: list[str], duration: float = 30.0, head: str = "sim"
+    tmp: Path,
+    cell: str,
+    port: int,
+    services_list: list[str],
+    duration: float = 30.0,
+    head: str = "sim",
+    scenario: str = "exp2",
 ) -> Path:
     (tmp / "router.json5").write_text(
         json.dumps(
@@ -54,7 +60,7 @@ def write_deploy(
     services = "\n".join(f'  {{ name = "{s.split("/")[0]}", instance = "{s.split("/")[1]}" }},' for s in services_list)
     path = tmp / "deploy.toml"
     path.write_text(
-        f'cell = "{cell}"\nscenario = "exp2"\npolicy = "cease"\nseed = 0\nout = "out"\n'
+        f'cell = "{cell}"\nscenario = "{scenario}"\npolicy = "cease"\nseed = 0\nout = "out"\n'
         f'duration = {duration}\nhead = "{head}"\n'
         f'[restart]\npolicy = "on-failure"\nmax_restarts = 3\nbackoff_s = 0.2\n'
         f'[[hosts]]\nname = "localhost"\nrouter = "router.json5"\nsession = "client.json5"\n'

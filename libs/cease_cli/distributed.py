@@ -86,6 +86,7 @@ def _cell(args: argparse.Namespace, **cell_options):
         seed=deploy.seed,
         out=args.out or deploy.out,
         head=deploy.head,
+        planner=deploy.planner,
         **cell_options,
     )
     return deploy, host, cell

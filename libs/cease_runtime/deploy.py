@@ -44,6 +44,11 @@ class Deploy:
     clock_host: str
     head: str = "sim"
 
+    @property
+    def planner(self) -> bool:
+        """The cell has an arm planner (then the arm driver follows its trajectories, not the scenario's)."""
+        return any(s.name == "arm_planner" for h in self.hosts for s in h.services)
+
     def host(self, name: str | None) -> HostSpec:
         """The host called ``name`` (the only one when ``None``)."""
         if name is None:
