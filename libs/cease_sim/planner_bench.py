@@ -31,7 +31,9 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
     failures = blocked = 0
     for position, fraction in POSITIONS.items():
         for trial in range(trials):
-            scenario, hand = avoidance_scenario(base, arm, position, np.random.default_rng([seed, ord(position), trial]), 0.03)
+            scenario, hand = avoidance_scenario(
+                base, arm, position, np.random.default_rng([seed, ord(position), trial]), 0.03
+            )
             people, _ = scenario.shapes(0.0)
             arm_caps = arm.capsule_segments(w0)[0]
             caps = np.concatenate([people, arm_caps])
