@@ -203,3 +203,14 @@ def drop_known_points(
     if len(arm_caps) and len(points):
         points = points[capsule_clearance(points, arm_caps) > self_padding]
     return points
+
+
+def retreat_path(scene: CollisionScene, driven: np.ndarray, stride: int = 5) -> np.ndarray | None:
+    """Back along the path driven (``driven``: configurations, oldest first, the last one where the arm is now) to
+    the nearest configuration that is clear with all margins: the way out when the arm stopped too close to an
+    obstacle to plan from where it is. ``None`` if nothing driven is clear."""
+    back = np.asarray(driven, float)[::-1]
+    for k in range(stride, len(back), stride):
+        if not scene.collides_one(back[k]):
+            return back[: k + 1 : stride]
+    return None

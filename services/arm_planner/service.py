@@ -14,19 +14,21 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from collections import deque
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.octree import OccupancyMap, OctreeParams
-from cease_model.planning import CollisionScene, PlannerParams, drop_known_points, path_motion
+from cease_model.planning import CollisionScene, PlannerParams, drop_known_points, path_motion, retreat_path
 from cease_model.trajectory import (
     JointLimits,
     SampledTrajectory,
     brake_along,
     hold,
     min_jerk_segment,
+    time_parameterize,
 )
 from cease_runtime.bus import Message, Node, QoS
 
@@ -51,6 +53,7 @@ class ArmPlannerParams:
     box_padding: float = 0.03  # cloud points this close to a known box are the box
     self_padding: float = 0.05  # cloud points this close to the arm are the arm
     republish_hz: float = 2.0
+    retry_s: float = 0.5  # s between planning attempts while stopped for want of a path
     dt: float = 0.01
 
 
@@ -59,9 +62,16 @@ class ArmPlanner:
         self.node, self.p, self.arm = node, params, arm
         self.map = OccupancyMap(params.octree)
         self.scene = CollisionScene(arm, params.planner)
-        self.scene.set_boxes(params.boxes)
+        # the same obstacles with the margins cut (half padding, SCE envelopes at the part's own size): for leaving
+        # a start too close to plan from with the full margins
+        relaxed = replace(params.planner, padding=0.5 * params.planner.padding, sce_padding=0.0, sce_max_growth=0.0)
+        self.tight_scene = CollisionScene(arm, relaxed)
+        for scene in self.scenes:
+            scene.set_boxes(params.boxes)
+        self.checked_in = self.scene
         self.map_dirty = False
         self.q: np.ndarray | None = None
+        self.driven: deque[np.ndarray] = deque(maxlen=300)  # the last 3 s of joint states at 100 Hz
         self.driver: dict | None = None
         self.cpe = 0.0
         self.segment = 0
@@ -71,8 +81,17 @@ class ArmPlanner:
         self.body: dict | None = None
         self.next_id = 1
         self.last_cpe_replan = -np.inf
+        self.retry_at = -np.inf
         self.done = False
-        self.counts = {"replans": 0, "no_path": 0, "segments": 0, "blocked_map": 0, "blocked_cpe": 0}
+        self.counts = {
+            "replans": 0,
+            "no_path": 0,
+            "segments": 0,
+            "blocked_map": 0,
+            "blocked_cpe": 0,
+            "retreats": 0,
+            "tight_plans": 0,
+        }
         self.plan_ms: list[float] = []
         node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
         node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND)
@@ -81,16 +100,22 @@ class ArmPlanner:
         node.timer(1.0 / params.check_hz, self.check)
         node.timer(1.0 / params.republish_hz, self.republish)
 
+    @property
+    def scenes(self) -> tuple[CollisionScene, CollisionScene]:
+        return self.scene, self.tight_scene
+
     # inputs -------------------------------------------------------------------------------------------------
     def on_joint_state(self, msg: Message) -> None:
         self.q = self.arm.check_configurations(msg.body["q"])[0]
+        self.driven.append(self.q)
 
     def on_status(self, msg: Message) -> None:
         self.driver = msg.body
 
     def on_sces(self, msg: Message) -> None:
         b = msg.body
-        self.scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
+        for scene in self.scenes:
+            scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
         self.cpe = float(b["cpe_total"])
 
     def on_cloud(self, msg: Message) -> None:
@@ -130,19 +155,22 @@ class ArmPlanner:
     def refresh_map(self) -> None:
         if self.map_dirty:
             data, _ = self.map.octomap_binary()
-            self.scene.set_map(data, self.p.octree.octomap_resolution, self.map.occupied_centres())
+            occupied = self.map.occupied_centres()
+            for scene in self.scenes:
+                scene.set_map(data, self.p.octree.octomap_resolution, occupied)
             self.map_dirty = False
 
     def start_segment(self, now: float) -> None:
         goal, duration = self._goal(self.segment)
         self.counts["segments"] += 1
+        self.checked_in = self.scene
         self._publish(min_jerk_segment(self.q, goal, duration, self.p.limits, now, self.p.dt), "original")
 
     def blocked(self, now: float) -> str:
         """Why the rest of the current trajectory may not be followed ('' if it may)."""
         traj = self.trajectory
         t = np.arange(now, min(now + self.p.lookahead, traj.end) + self.p.check_dt, self.p.check_dt)
-        if self.scene.first_collision(traj(t)) >= 0:
+        if self.checked_in.first_collision(traj(t)) >= 0:
             self.counts["blocked_map"] += 1
             return "collision"
         if self.cpe > self.p.cpe_threshold and now - self.last_cpe_replan >= self.p.cpe_holdoff and now < traj.end:
@@ -160,7 +188,17 @@ class ArmPlanner:
         else:
             brake = brake_along(self.trajectory, now, self.p.limits)
         t0 = time.perf_counter()
-        tail = path_motion(self.scene, brake.goal, goal, self.p.limits, brake.end, self.p.dt)
+        if brake.end <= now + 1e-9 and self.scene.collides_one(brake.goal):
+            back = retreat_path(self.scene, np.array([*self.driven, brake.goal]))
+            if back is not None:  # stopped too close to plan: back out along the way it came first
+                brake = brake.then(time_parameterize(back, self.p.limits, brake.end, self.p.dt))
+                self.counts["retreats"] += 1
+        scene = self.scene
+        if scene.collides_one(brake.goal) and not self.tight_scene.collides_one(brake.goal):
+            scene = self.tight_scene  # still too close: plan the way out with the margins cut
+            self.counts["tight_plans"] += 1
+        tail = path_motion(scene, brake.goal, goal, self.p.limits, brake.end, self.p.dt)
+        self.checked_in = scene  # a motion is checked with the margins it was planned with
         self.plan_ms.append((time.perf_counter() - t0) * 1e3)
         outcome = "no path" if tail is None else "ok"
         log.info("replan at %.2f s (%s): %s in %.0f ms", now, why, outcome, self.plan_ms[-1])
@@ -197,7 +235,9 @@ class ArmPlanner:
         if self.driver is not None and self.driver["stopped_by"]:
             return  # a protective stop holds the arm; plan again once it is released
         if self.kind == "stop" or self.driver_holding(now):
-            self.replan(now, "retry")
+            if now >= self.retry_at:
+                self.retry_at = now + self.p.retry_s
+                self.replan(now, "retry")
             return
         why = self.blocked(now)
         if why:
