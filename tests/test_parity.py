@@ -19,8 +19,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from zenoh_helpers import CELL_SERVICES, free_port, pids, write_deploy
+from zenoh_helpers import CELL_SERVICES
 
+from cease_runtime.loopback import free_port, pids, write_loopback_deploy
 from cease_sim.cell import Cell
 from cease_sim.coverage import run_coverage
 from cease_sim.scenario import load_scenario
@@ -34,7 +35,7 @@ SERVICES = CELL_SERVICES
 @pytest.mark.parametrize("head", ["sim", "feetech"])
 def test_distributed_coverage_matches_the_in_process_run(tmp_path, head):
     port = free_port()
-    deploy = write_deploy(tmp_path, f"parity{port}", port, SERVICES, duration=DURATION, head=head)
+    deploy = write_loopback_deploy(tmp_path, f"parity{port}", port, SERVICES, duration=DURATION, head=head)
     launch = subprocess.Popen(
         [sys.executable, "-m", "cease_cli.main", "launch", str(deploy), "--duration", str(DURATION)],
         stdout=subprocess.DEVNULL,

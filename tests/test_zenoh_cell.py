@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from zenoh_helpers import CELL_SERVICES, alive, free_port, pids, status, wait, write_deploy
+from zenoh_helpers import CELL_SERVICES, alive, status, wait
 
+from cease_runtime.loopback import free_port, pids, write_loopback_deploy
 from cease_runtime.zenoh_transport import open_session
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,7 +38,7 @@ def cell(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("zenoh_cell")
     port = free_port()
     name = f"test{port}"
-    deploy = write_deploy(tmp, name, port, SERVICES)
+    deploy = write_loopback_deploy(tmp, name, port, SERVICES)
     log = open(tmp / "launch.log", "w")  # noqa: SIM115 - closed in the teardown
     launcher = subprocess.Popen(
         [sys.executable, "-m", "cease_cli.main", "launch", str(deploy)],

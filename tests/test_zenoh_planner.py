@@ -10,9 +10,10 @@ import time
 from pathlib import Path
 
 import zenoh
-from zenoh_helpers import CELL_SERVICES, alive, free_port, pids, status, wait, write_deploy
+from zenoh_helpers import CELL_SERVICES, alive, status, wait
 
 from cease_runtime.codec import decode
+from cease_runtime.loopback import free_port, pids, write_loopback_deploy
 from cease_runtime.schemas import default_registry
 from cease_runtime.zenoh_transport import open_session
 
@@ -23,7 +24,7 @@ SERVICES = [*CELL_SERVICES, "arm_planner/main"]
 def test_the_planner_drives_the_arm_across_processes(tmp_path):
     port = free_port()
     name = f"plan{port}"
-    deploy = write_deploy(tmp_path, name, port, SERVICES, duration=60.0, scenario="avoidance")
+    deploy = write_loopback_deploy(tmp_path, name, port, SERVICES, duration=60.0, scenario="avoidance")
     log = open(tmp_path / "launch.log", "w")  # noqa: SIM115 - closed below
     launcher = subprocess.Popen(
         [sys.executable, "-m", "cease_cli.main", "launch", str(deploy)],

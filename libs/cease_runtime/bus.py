@@ -74,6 +74,8 @@ class Transport(Protocol):
 
     def declare_alive(self, service: str, instance: str) -> None: ...
 
+    def watch_alive(self, pattern: str, on_change: Callable[[str, bool], None]) -> None: ...
+
 
 @dataclass
 class NodeStatus:
@@ -162,6 +164,13 @@ class Node:
             self.run(handler, Message(concrete, env.schema, env.seq, env.stamp_ns, env.src, body), concrete)
 
         self.transport.listen(pattern, deliver, qos)
+
+    def watch_alive(self, service: str, instance: str, handler: Callable[[str, bool], None]) -> None:
+        """``handler("service/instance", alive)`` whenever a matching liveliness token appears or disappears (the
+        present ones first); run like any handler, on the service's thread."""
+        self.transport.watch_alive(
+            f"{service}/{instance}", lambda name, alive: self.run(lambda: handler(name, alive), None, "liveliness")
+        )
 
     def timer(self, period_s: float, callback: Callable[[], None]) -> None:
         self.transport.every(period_s, lambda: self.run(callback, None, f"timer {period_s:g}s"))

@@ -23,6 +23,7 @@ class LockstepTransport:
         self._listeners: list[tuple[str, Callable[[str, bytes], None]]] = []
         self._match_cache: dict[str, list[Callable[[str, bytes], None]]] = {}
         self.alive: set[str] = set()
+        self._alive_watchers: list[tuple[str, Callable[[str, bool], None]]] = []
         self.puts = 0
 
     def now_ns(self) -> int:
@@ -57,7 +58,24 @@ class LockstepTransport:
         self.at(start, lambda: tick(0))
 
     def declare_alive(self, service: str, instance: str) -> None:
-        self.alive.add(f"{service}/{instance}")
+        self._set_alive(f"{service}/{instance}", True)
+
+    def drop_alive(self, service: str, instance: str) -> None:
+        """Withdraw a token, as a killed process's disappears (for tests)."""
+        self._set_alive(f"{service}/{instance}", False)
+
+    def _set_alive(self, name: str, alive: bool) -> None:
+        (self.alive.add if alive else self.alive.discard)(name)
+        for pattern, on_change in self._alive_watchers:
+            if key_matches(pattern, name):
+                self.at(self._now, lambda f=on_change: f(name, alive))
+
+    def watch_alive(self, pattern: str, on_change: Callable[[str, bool], None]) -> None:
+        """``on_change("service/instance", alive)`` for the tokens matching ``pattern``, present ones first."""
+        self._alive_watchers.append((pattern, on_change))
+        for name in sorted(self.alive):
+            if key_matches(pattern, name):
+                self.at(self._now, lambda f=on_change, n=name: f(n, True))
 
     def run_until(self, t_end_s: float, on_advance: Callable[[float], None] | None = None) -> None:
         """Process the events before ``t_end_s`` (so a 30 Hz timer fires 30 times in 1 s); ``on_advance(t)`` after

@@ -107,6 +107,19 @@ class ZenohTransport:
         token = f"cease/{self.cell}/@alive/{service}/{instance}"
         self._entities.append(self.session.liveliness().declare_token(token))
 
+    def watch_alive(self, pattern: str, on_change: Callable[[str, bool], None]) -> None:
+        """``on_change("service/instance", alive)`` on the service thread for the tokens under
+        ``cease/<cell>/@alive/<pattern>``, present ones first (a killed process's token goes within milliseconds)."""
+        prefix = f"cease/{self.cell}/@alive/"
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            name, alive = str(sample.key_expr).removeprefix(prefix), sample.kind == zenoh.SampleKind.PUT
+            with self._lock:
+                self._commands.append((lambda key, _payload, alive=alive: on_change(key, alive), name, b""))
+            self._wake.set()
+
+        self._entities.append(self.session.liveliness().declare_subscriber(prefix + pattern, on_sample, history=True))
+
     def serve_status(self, key: str, status: Callable[[], dict[str, Any]]) -> None:
         """Answer queries on ``key`` with ``status()`` as JSON (read from Zenoh's thread: counters only)."""
 

@@ -19,6 +19,7 @@ from cease_model.safe_region import SafeRegionGrid
 from cease_model.trajectory import JointLimits
 from cease_runtime.bus import Node
 from services.arm_driver.service import ArmDriver, ArmDriverParams
+from services.arm_driver.watchdog import Stream, WatchdogParams
 from services.arm_planner.service import ArmPlanner, ArmPlannerParams
 from services.perception.service import Perception, PerceptionParams
 from services.scheduler.service import Scheduler, SchedulerParams
@@ -35,6 +36,10 @@ TUNED_COOS = CoosParams(a_max=2.0, r_p=0.2)
 
 # the arm near people: half the JAKA Zu7's joint speed, and a moderate acceleration (cobot speed for shared work)
 ARM_LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
+
+# the watchdog's largest ages (s): a 10 Hz stream may miss one period and a half, a 30 Hz one four frames (perception
+# drops frames on a busy machine), the 50 Hz head angles five; each below the 200 ms a stop must take at most
+WATCHDOG_AGES = {"sces": 0.18, "vision_trajectory": 0.18, "observations": 0.15, "head_angles": 0.1}
 
 # perception: the SCE is the part's centre, the camera sees its front surface (about this much nearer)
 SURFACE_OFFSET = {"Body": 0.12, "RA": 0.035, "RH": 0.035, "LA": 0.035, "LH": 0.035}
@@ -55,6 +60,7 @@ class Cell:
     viewer: bool = False  # the recorder spawns a rerun viewer instead of writing a file
     head: str = "sim"  # "sim": the simulated head; "feetech": the serial driver over emulated buses (real time)
     planner: bool = False  # the arm planner replans around what was seen (else the arm follows the scenario)
+    watchdog: bool | None = None  # the arm driver's watchdog (default: on with the planner)
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -80,6 +86,21 @@ class Cell:
         t = np.linspace(arm.times[0], arm.times[-1], 50)
         return working_volume_centre(self.arm.capsule_segments(arm(t)))
 
+    def watchdog_params(self) -> WatchdogParams:
+        """Every stream of the loop the arm depends on, and every service in it."""
+        a = WATCHDOG_AGES
+        streams = [Stream("tracker", "main", "sces", "cease/sces/v1", a["sces"])]
+        for r in self.rig_names:
+            streams += [
+                Stream("perception", r, "observations", "cease/observations/v1", a["observations"]),
+                Stream("servo_driver", r, "head_angles", "cease/head_angles/v1", a["head_angles"]),
+                Stream(
+                    "scheduler", "main", f"vision_trajectory/{r}", "cease/vision_trajectory/v1", a["vision_trajectory"]
+                ),
+            ]
+        required = [f"{name}/{instance}" for name, instance in self.services() if name != "arm_driver"]
+        return WatchdogParams(tuple(streams), tuple(required))
+
     def head_calibration(self, rig: str) -> HeadCalibration:
         g = {r.name: r.geometry for r in self.scenario.rigs}[rig]
         return default_calibration(g.lower, g.upper)
@@ -102,7 +123,10 @@ class Cell:
             return SimWorld(node, SimWorldParams(sc, self.seed, truth), self.arm)
         if name == "arm_driver":
             scenario = None if self.planner else sc.arm
-            params = ArmDriverParams(sc.arm.waypoints[0], ARM_LIMITS, scenario, horizon=p.horizon, steps=p.steps)
+            watchdog = self.watchdog_params() if (self.planner if self.watchdog is None else self.watchdog) else None
+            params = ArmDriverParams(
+                sc.arm.waypoints[0], ARM_LIMITS, scenario, horizon=p.horizon, steps=p.steps, watchdog=watchdog
+            )
             return ArmDriver(node, params, self.arm)
         if name == "arm_planner":
             params = ArmPlannerParams(sc.arm.waypoints, sc.arm.times, sc.arm.loop, ARM_LIMITS, sc.boxes)

@@ -19,6 +19,8 @@ from cease_model.arm import ArmModel
 from cease_model.trajectory import JointLimits, SampledTrajectory, brake_along, hold
 from cease_runtime.bus import Message, Node, QoS
 
+from .watchdog import Watchdog, WatchdogParams
+
 Trajectory = Callable[[np.ndarray | float], np.ndarray]
 
 
@@ -33,6 +35,7 @@ class ArmDriverParams:
     horizon: float = 1.0
     steps: int = 10
     start_tolerance: float = 0.05  # rad: how far a new trajectory may start from the arm's configuration
+    watchdog: WatchdogParams | None = None
 
 
 class ArmDriver:
@@ -47,14 +50,31 @@ class ArmDriver:
         self.reason = "start" if params.scenario is None else ""
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
+        self.watchdog = None if params.watchdog is None else self._watch(params.watchdog)
         node.timer(1.0 / params.control_hz, self.control)
         node.timer(1.0 / params.plan_rate_hz, self.publish_plan)
         node.timer(1.0 / params.status_hz, self.publish_status)
+
+    def _watch(self, params: WatchdogParams) -> Watchdog:
+        dog = Watchdog(params)
+        for s in params.streams:
+            self.node.subscribe(
+                s.service, s.instance, s.topic, s.schema, lambda m, n=s.name: dog.seen(n, self.node.now())
+            )
+        self.node.subscribe(
+            "tracker", "main", "sces", "cease/sces/v1", lambda m: dog.cpe_update(m.body["cpe_total"], self.node.now())
+        )
+        self.node.watch_alive("*", "*", dog.liveliness)
+        self.stopped_by["watchdog"] = "waiting for the loop's data"
+        self.mode = "holding"
+        return dog
 
     def on_trajectory(self, msg: Message) -> None:
         b = msg.body
         if b["id"] <= self.trajectory_id:
             return  # a repeat of what is being followed (the planner republishes)
+        if self.watchdog is not None:
+            self.watchdog.plan(b["kind"], self.node.now())
         q = self.arm.check_configurations(b["q"])
         traj = SampledTrajectory(b["t0_ns"] * 1e-9, b["dt"], q)
         now = self.node.now()
@@ -62,20 +82,45 @@ class ArmDriver:
         if gap > self.p.start_tolerance:
             raise ValueError(f"q: trajectory {b['id']} is {gap:.3f} rad from the arm at its start; refused")
         if self.stopped_by:
-            raise ValueError(f"id: trajectory {b['id']} refused during a protective stop by {sorted(self.stopped_by)}")
+            return  # held by a protective stop: the planner plans again from where the arm is once it is released
         self.trajectory, self.trajectory_id, self.mode, self.reason = traj, b["id"], "follow", b["kind"]
         self.publish_status()
 
     def on_stop(self, msg: Message) -> None:
-        src, b = msg.src, msg.body
-        if b["state"] == "stop":
-            new = src not in self.stopped_by
-            self.stopped_by[src] = b["reason"]
-            if new and self.mode == "follow":
-                self.brake(f"protective stop by {src}: {b['reason']}")
-        elif self.stopped_by.pop(src, None) is not None and not self.stopped_by:
-            self.reason = f"released by {src}"
+        if msg.body["state"] == "stop":
+            self.stop(msg.src, msg.body["reason"])
+        else:
+            self.release(msg.src)
+
+    def stop(self, source: str, reason: str) -> None:
+        """A protective stop requested by ``source``: brake if moving, then hold until every source released."""
+        new = source not in self.stopped_by
+        self.stopped_by[source] = reason
+        if new and self.mode == "follow":
+            self.brake(f"protective stop by {source}: {reason}")
         self.publish_status()
+
+    def release(self, source: str) -> None:
+        if self.stopped_by.pop(source, None) is not None and not self.stopped_by:
+            self.reason = f"released by {source}"
+        self.publish_status()
+
+    def check_watchdog(self, now: float) -> None:
+        """Stop on any fault, release once all is well for ``resume_after``; each published with its reason."""
+        faults = self.watchdog.faults(now)
+        held = "watchdog" in self.stopped_by
+        if faults:
+            self.watchdog.may_resume(now, faults)
+            if not held:
+                self.stop("watchdog", self._event("stop", "; ".join(faults)))
+        elif held and self.watchdog.may_resume(now, faults):
+            self._event("resume", "every input fresh and alive")
+            self.release("watchdog")
+
+    def _event(self, state: str, reason: str) -> str:
+        body = {"state": state, "reason": reason[:200]}
+        self.node.publish("watchdog", "cease/protective_stop/v1", body, QoS.COMMAND)
+        return reason
 
     def brake(self, reason: str) -> None:
         """Stop along the current path within the acceleration limits, then hold."""
@@ -86,6 +131,8 @@ class ArmDriver:
 
     def control(self) -> None:
         t = self.node.now()
+        if self.watchdog is not None:
+            self.check_watchdog(t)
         dt = 1.0 / self.p.control_hz
         q = self.trajectory(t)[0]
         self.qd = (q - self.q) / dt

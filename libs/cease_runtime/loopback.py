@@ -1,0 +1,51 @@
+"""A one-host deployment on loopback written to a folder (router and client configs, deploy file): what tests and
+benchmarks that start a real cell use."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+from pathlib import Path
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_loopback_deploy(
+    folder: Path,
+    cell: str,
+    port: int,
+    services: list[str],
+    duration: float = 30.0,
+    head: str = "sim",
+    scenario: str = "exp2",
+) -> Path:
+    """``folder/deploy.toml`` running ``services`` (``"name/instance"``) on one host whose router listens on
+    ``127.0.0.1:port``; ``folder/client.json5`` is a client of it."""
+    for name, mode, side in (("router", "router", "listen"), ("client", "client", "connect")):
+        conf = {
+            "mode": mode,
+            side: {"endpoints": [f"tcp/127.0.0.1:{port}"]},
+            "scouting": {"multicast": {"enabled": False}},
+        }
+        (folder / f"{name}.json5").write_text(json.dumps(conf))
+    listed = "\n".join(f'  {{ name = "{s.split("/")[0]}", instance = "{s.split("/")[1]}" }},' for s in services)
+    path = folder / "deploy.toml"
+    path.write_text(
+        f'cell = "{cell}"\nscenario = "{scenario}"\npolicy = "cease"\nseed = 0\nout = "out"\n'
+        f'duration = {duration}\nhead = "{head}"\n'
+        f'[restart]\npolicy = "on-failure"\nmax_restarts = 3\nbackoff_s = 0.2\n'
+        f'[[hosts]]\nname = "localhost"\nrouter = "router.json5"\nsession = "client.json5"\n'
+        f"services = [\n{listed}\n]\n"
+    )
+    return path
+
+
+def pids(pattern: str) -> list[int]:
+    """Processes whose command line contains ``pattern``."""
+    out = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]

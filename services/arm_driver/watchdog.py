@@ -1,0 +1,86 @@
+"""The arm driver's watchdog: what must be fresh, alive and safe for the arm to move (a protective stop otherwise).
+
+The arm moves only while every watched stream delivered within its ``max_age``, every required service's
+liveliness token is present, and the tracker's CPE of the arm's plan has not stayed above ``cpe_threshold`` for
+``cpe_grace`` without the planner offering a new (non-stop) trajectory since it rose. After a fault it resumes only
+once all of that has held for ``resume_after`` (ISO 10218-1 protective stop: the resume is deliberate, not a flicker).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Stream:
+    """A watched key ``service/instance/topic`` with its schema and the largest age it may reach (s)."""
+
+    service: str
+    instance: str
+    topic: str
+    schema: str
+    max_age: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.service}/{self.instance}/{self.topic}"
+
+
+@dataclass(frozen=True)
+class WatchdogParams:
+    streams: tuple[Stream, ...]
+    required: tuple[str, ...]  # "service/instance" whose liveliness tokens must be present
+    cpe_threshold: float = 0.8
+    cpe_grace: float = 0.3
+    resume_after: float = 0.5
+
+
+class Watchdog:
+    def __init__(self, params: WatchdogParams) -> None:
+        self.p = params
+        self.last = {s.name: float("-inf") for s in params.streams}
+        self.alive = dict.fromkeys(params.required, False)
+        self.cpe = 0.0
+        self.cpe_high_since: float | None = None
+        self.safe_plan_at = float("-inf")
+        self.clear_since: float | None = None
+
+    def seen(self, stream: str, t: float) -> None:
+        self.last[stream] = t
+
+    def liveliness(self, name: str, alive: bool) -> None:
+        if name in self.alive:
+            self.alive[name] = alive
+
+    def cpe_update(self, cpe: float, t: float) -> None:
+        self.cpe = cpe
+        if cpe <= self.p.cpe_threshold:
+            self.cpe_high_since = None
+        elif self.cpe_high_since is None:
+            self.cpe_high_since = t
+
+    def plan(self, kind: str, t: float) -> None:
+        if kind != "stop":
+            self.safe_plan_at = t
+
+    def faults(self, now: float) -> list[str]:
+        """Why the arm may not move now (empty: it may)."""
+        out = []
+        for s in self.p.streams:
+            age = now - self.last[s.name]
+            if age > s.max_age:
+                out.append(f"{s.name} {'never received' if age == float('inf') else f'{age * 1e3:.0f} ms old'}")
+        out += [f"{name} not alive" for name, ok in self.alive.items() if not ok]
+        high = self.cpe_high_since
+        if high is not None and now - high >= self.p.cpe_grace and self.safe_plan_at < high:
+            out.append(f"CPE {self.cpe:.2f} > {self.p.cpe_threshold} and no safe plan")
+        return out
+
+    def may_resume(self, now: float, faults: list[str]) -> bool:
+        """True once there have been no faults for ``resume_after``."""
+        if faults:
+            self.clear_since = None
+            return False
+        if self.clear_since is None:
+            self.clear_since = now
+        return now - self.clear_since >= self.p.resume_after
