@@ -11,6 +11,8 @@ import numpy as np
 from cease_model.bench_scene import coos_bench_input
 from cease_model.cell import default_coos
 
+from . import failsafe
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     bench = sub.add_parser("bench", help="run a benchmark and print its figures")
@@ -29,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     planner.add_argument("--seed", type=int, default=0)
     planner.add_argument("--json", action="store_true", help="print one JSON object")
     planner.set_defaults(run=run_planner)
+    failsafe.register(kinds)
 
 
 def run_coos(args: argparse.Namespace) -> int:

@@ -34,8 +34,8 @@ class PlannerParams:
     sce_max_growth: float = 0.15  # ... up to this much
     sce_min_certainty: float = 0.05  # SCEs less certain than this are left to the octree and the CPE
     first_joint: int = 2
-    plan_time: float = 0.2  # s for RRTConnect
-    simplify_time: float = 0.05  # s for the path simplifier
+    plan_time: float = 0.12  # s for RRTConnect (a planning check must stay within the watchdog's heartbeat age)
+    simplify_time: float = 0.03  # s for the path simplifier
     rrt_range: float = 0.6  # rad
     resolution: float = 0.04  # rad between checked configurations along a motion
     joint_range: float = 3.14  # planning bounds: the joint limits, and at most this far from the start (rad)
@@ -70,6 +70,10 @@ class CollisionScene:
         self.spheres = np.zeros((0, 4))
         self.checks = 0
         self._request = fcl.CollisionRequest()
+
+    @property
+    def occupied_cells(self) -> int:
+        return len(self._occupied.points)
 
     def _length(self, i: int) -> float:
         c = self.arm.capsules[i]

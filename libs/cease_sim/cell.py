@@ -39,7 +39,13 @@ ARM_LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
 
 # the watchdog's largest ages (s): a 10 Hz stream may miss one period and a half, a 30 Hz one four frames (perception
 # drops frames on a busy machine), the 50 Hz head angles five; each below the 200 ms a stop must take at most
-WATCHDOG_AGES = {"sces": 0.18, "vision_trajectory": 0.18, "observations": 0.15, "head_angles": 0.1}
+WATCHDOG_AGES = {
+    "sces": 0.18,
+    "vision_trajectory": 0.18,
+    "planner_status": 0.18,
+    "observations": 0.15,
+    "head_angles": 0.1,
+}
 
 # perception: the SCE is the part's centre, the camera sees its front surface (about this much nearer)
 SURFACE_OFFSET = {"Body": 0.12, "RA": 0.035, "RH": 0.035, "LA": 0.035, "LH": 0.035}
@@ -98,6 +104,8 @@ class Cell:
                     "scheduler", "main", f"vision_trajectory/{r}", "cease/vision_trajectory/v1", a["vision_trajectory"]
                 ),
             ]
+        if self.planner:
+            streams.append(Stream("arm_planner", "main", "status", "cease/planner_status/v1", a["planner_status"]))
         required = [f"{name}/{instance}" for name, instance in self.services() if name != "arm_driver"]
         return WatchdogParams(tuple(streams), tuple(required))
 

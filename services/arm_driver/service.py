@@ -65,14 +65,14 @@ class ArmDriver:
             "tracker", "main", "sces", "cease/sces/v1", lambda m: dog.cpe_update(m.body["cpe_total"], self.node.now())
         )
         self.node.watch_alive("*", "*", dog.liveliness)
-        self.stopped_by["watchdog"] = "waiting for the loop's data"
+        self.stopped_by["watchdog"] = self._event("stop", "waiting for the loop's data")
         self.mode = "holding"
         return dog
 
     def on_trajectory(self, msg: Message) -> None:
         b = msg.body
         if b["id"] <= self.trajectory_id:
-            return  # a repeat of what is being followed (the planner republishes)
+            return  # not newer than what is being followed (a late delivery)
         if self.watchdog is not None:
             self.watchdog.plan(b["kind"], self.node.now())
         q = self.arm.check_configurations(b["q"])

@@ -52,7 +52,6 @@ class ArmPlannerParams:
     goal_tolerance: float = 0.02  # rad
     box_padding: float = 0.03  # cloud points this close to a known box are the box
     self_padding: float = 0.05  # cloud points this close to the arm are the arm
-    republish_hz: float = 2.0
     retry_s: float = 0.5  # s between planning attempts while stopped for want of a path
     dt: float = 0.01
 
@@ -79,7 +78,8 @@ class ArmPlanner:
         self.kind = ""
         self.published_at = -np.inf
         self.body: dict | None = None
-        self.next_id = 1
+        self.next_id = max(node.now_ns() // 1_000_000, 1)  # ms of cell time: a restarted planner's ids are newer
+        self.last_blocked = ""
         self.last_cpe_replan = -np.inf
         self.retry_at = -np.inf
         self.done = False
@@ -98,7 +98,6 @@ class ArmPlanner:
         node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_status, QoS.COMMAND)
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.timer(1.0 / params.check_hz, self.check)
-        node.timer(1.0 / params.republish_hz, self.republish)
 
     @property
     def scenes(self) -> tuple[CollisionScene, CollisionScene]:
@@ -147,11 +146,6 @@ class ArmPlanner:
         if kind == "original":
             self.node.publish("original", "cease/arm_trajectory/v1", self.body, QoS.COMMAND)
 
-    def republish(self) -> None:
-        """The current trajectory again (a restarted driver or monitor catches up; the driver ignores repeats)."""
-        if self.body is not None:
-            self.node.publish("trajectory", "cease/arm_trajectory/v1", self.body, QoS.COMMAND)
-
     def refresh_map(self) -> None:
         if self.map_dirty:
             data, _ = self.map.octomap_binary()
@@ -194,8 +188,9 @@ class ArmPlanner:
                 brake = brake.then(time_parameterize(back, self.p.limits, brake.end, self.p.dt))
                 self.counts["retreats"] += 1
         scene = self.scene
-        if scene.collides_one(brake.goal) and not self.tight_scene.collides_one(brake.goal):
-            scene = self.tight_scene  # still too close: plan the way out with the margins cut
+        ends = np.stack([brake.goal, goal])
+        if self.scene.collides(ends).any() and not self.tight_scene.collides(ends).any():
+            scene = self.tight_scene  # the arm or its goal is too close to an obstacle: plan with the margins cut
             self.counts["tight_plans"] += 1
         tail = path_motion(scene, brake.goal, goal, self.p.limits, brake.end, self.p.dt)
         self.checked_in = scene  # a motion is checked with the margins it was planned with
@@ -216,6 +211,24 @@ class ArmPlanner:
         return self.driver is not None and self.driver["mode"] == "holding" and now < self.trajectory.end and settled
 
     def check(self) -> None:
+        """The periodic check, after the planner's status (a heartbeat the arm driver's watchdog listens to: sent
+        first, its period stays the check's even when one check plans for a while)."""
+        self.publish_status()
+        self._check()
+
+    def publish_status(self) -> None:
+        body = {
+            "trajectory_id": self.next_id - 1 if self.body is not None else 0,
+            "kind": self.kind,
+            "segment": self.segment,
+            "blocked": self.last_blocked,
+            "occupied_cells": self.scene.occupied_cells,
+            "replans": self.counts["replans"],
+            "no_path": self.counts["no_path"],
+        }
+        self.node.publish("status", "cease/planner_status/v1", body)
+
+    def _check(self) -> None:
         if self.q is None or self.done:
             return
         now = self.node.now()
@@ -241,4 +254,5 @@ class ArmPlanner:
             return
         why = self.blocked(now)
         if why:
+            self.last_blocked = why
             self.replan(now, why)

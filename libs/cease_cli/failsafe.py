@@ -1,0 +1,162 @@
+"""``cease bench failsafe``: the cell with the planner on Zenoh (every service its own process, loopback); each
+service in turn is killed (SIGKILL) and hung (SIGSTOP) while the arm moves, and the time until the arm driver
+reports a protective stop is measured (from the signal to the stop event's arrival here)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+# the services of the loop the arm depends on (the driver is the arm; metric and recorder are observers)
+TARGETS = (
+    "perception/left",
+    "perception/right",
+    "servo_driver/left",
+    "servo_driver/right",
+    "tracker/main",
+    "scheduler/main",
+    "arm_planner/main",
+    "sim_world/main",
+)
+CELL = ("arm_driver/main", *TARGETS)
+
+
+def register(kinds: argparse._SubParsersAction) -> None:
+    fs = kinds.add_parser("failsafe", help="time from killing or hanging each service to the arm's protective stop")
+    fs.add_argument("--services", default=",".join(TARGETS), help="comma-separated service/instance")
+    fs.add_argument("--json", action="store_true", help="print one JSON object")
+    fs.set_defaults(run=run_failsafe)
+
+
+class CellUnderTest:
+    """The cell launched from a loopback deploy file, watched through a client session."""
+
+    def __init__(self, folder: Path) -> None:
+        import zenoh
+
+        from cease_runtime.codec import decode
+        from cease_runtime.loopback import free_port, write_loopback_deploy
+        from cease_runtime.schemas import default_registry
+        from cease_runtime.zenoh_transport import open_session
+
+        port = free_port()
+        self.cell = f"failsafe{port}"
+        self.deploy = write_loopback_deploy(folder, self.cell, port, list(CELL), duration=3600.0, scenario="handover")
+        self.log = open(folder / "launch.log", "w")  # noqa: SIM115 - closed in close()
+        self.launcher = subprocess.Popen(
+            [sys.executable, "-m", "cease_cli.main", "launch", str(self.deploy)],
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.session = open_session(zenoh.Config.from_json5((folder / "client.json5").read_text()))
+        self.events: list[tuple[int, str, str]] = []  # (arrival ns, stop|resume, reason)
+        self.mode = ""
+        self._lock = threading.Lock()
+        registry = default_registry()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            env = decode(sample.payload.to_bytes())
+            body = registry.check(env.schema, env.body)
+            with self._lock:
+                if str(sample.key_expr).endswith("/watchdog"):
+                    self.events.append((time.time_ns(), body["state"], body["reason"]))
+                else:
+                    self.mode = body["mode"]
+
+        base = f"cease/{self.cell}/arm_driver/main"
+        self._subs = [self.session.declare_subscriber(f"{base}/{t}", on_sample) for t in ("watchdog", "arm_status")]
+
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                if predicate():
+                    return
+            time.sleep(0.02)
+        raise TimeoutError(f"failsafe: timed out waiting for {what}")
+
+    def moving(self) -> bool:
+        """Following a trajectory and not stopped by the watchdog."""
+        return self.mode == "follow" and (not self.events or self.events[-1][1] == "resume")
+
+    def pid(self, service: str) -> int:
+        from cease_runtime.loopback import pids
+
+        name, instance = service.split("/")
+        found = pids(f"service {name} --instance {instance} --config {self.deploy}")
+        if len(found) != 1:
+            raise RuntimeError(f"failsafe: expected one process for {service}, found {found}")
+        return found[0]
+
+    def time_to_stop(self, service: str, sig: signal.Signals) -> float:
+        """Signal ``service`` while the arm moves; ms until the stop event arrives. A hung one is continued."""
+        self.wait(self.moving, 120.0, f"the arm moving before {sig.name} of {service}")
+        pid = self.pid(service)
+        sent = time.time_ns()
+        os.kill(pid, sig)
+        try:
+            self.wait(lambda: any(t > sent and s == "stop" for t, s, _ in self.events), 10.0, f"a stop after {service}")
+        finally:
+            if sig == signal.SIGSTOP:
+                os.kill(pid, signal.SIGCONT)
+        arrival = next(t for t, s, _ in self.events if t > sent and s == "stop")
+        return (arrival - sent) * 1e-6
+
+    def close(self) -> None:
+        from cease_runtime.loopback import pids
+
+        for sub in self._subs:
+            sub.undeclare()
+        self.session.close()
+        if self.launcher.poll() is None:
+            self.launcher.send_signal(signal.SIGTERM)
+            try:
+                self.launcher.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.launcher.pid, signal.SIGKILL)
+        self.log.close()
+        for pid in pids(str(self.deploy)):
+            os.kill(pid, signal.SIGKILL)
+
+
+def measure_failsafe(services: list[str], folder: Path) -> dict[str, dict[str, float]]:
+    """``{service: {"kill_ms": …, "hang_ms": …}}``; the cell is restarted services and all, and cleaned up."""
+    cell = CellUnderTest(folder)
+    out: dict[str, dict[str, float]] = {}
+    try:
+        cell.wait(cell.moving, 240.0, "the cell to start and the arm to move")
+        for service in services:
+            kill = cell.time_to_stop(service, signal.SIGKILL)  # the launcher restarts it
+            hang = cell.time_to_stop(service, signal.SIGSTOP)
+            out[service] = {"kill_ms": round(kill, 1), "hang_ms": round(hang, 1)}
+            sys.stderr.write(f"  {service:18s} kill {kill:6.1f} ms   hang {hang:6.1f} ms\n")
+    finally:
+        cell.close()
+    return out
+
+
+def run_failsafe(args: argparse.Namespace) -> int:
+    services = [s.strip() for s in args.services.split(",") if s.strip()]
+    bad = [s for s in services if s not in TARGETS]
+    if bad or not services:
+        raise ValueError(f"--services: unknown {', '.join(bad) or '(none)'}; expected some of {', '.join(TARGETS)}")
+    with tempfile.TemporaryDirectory(prefix="cease-failsafe-") as folder:
+        result = measure_failsafe(services, Path(folder))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        worst = max(max(v.values()) for v in result.values())
+        for s, v in result.items():
+            print(f"{s:18s} kill {v['kill_ms']:6.1f} ms   hang {v['hang_ms']:6.1f} ms")
+        print(f"worst: {worst:.1f} ms (target ≤ 200 ms)")
+    return 0
