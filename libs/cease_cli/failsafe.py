@@ -51,7 +51,8 @@ class CellUnderTest:
         port = free_port()
         self.cell = f"failsafe{port}"
         self.deploy = write_loopback_deploy(folder, self.cell, port, list(CELL), duration=3600.0, scenario="handover")
-        self.log = open(folder / "launch.log", "w")  # noqa: SIM115 - closed in close()
+        self.log_path = folder / "launch.log"
+        self.log = open(self.log_path, "w")  # noqa: SIM115 - closed in close()
         self.launcher = subprocess.Popen(
             [sys.executable, "-m", "cease_cli.main", "launch", str(self.deploy)],
             stdout=self.log,
@@ -83,7 +84,12 @@ class CellUnderTest:
                 if predicate():
                     return
             time.sleep(0.02)
-        raise TimeoutError(f"failsafe: timed out waiting for {what}")
+        self.log.flush()
+        tail = self.log_path.read_text().splitlines()[-12:]
+        events = "\n".join(f"  {s}: {r}" for _, s, r in self.events[-6:])
+        raise TimeoutError(
+            f"failsafe: timed out waiting for {what}; mode {self.mode!r}, last events:\n{events}\n" + "\n".join(tail)
+        )
 
     def moving(self) -> bool:
         """Following a trajectory and not stopped by the watchdog."""

@@ -247,16 +247,19 @@ class OccupancyMap:
 
     def known(self) -> tuple[np.ndarray, np.ndarray]:
         """Grid indices ``(N, 3)`` of the known cells and whether each is occupied (octomap: log-odds ≥ threshold)."""
-        idx = np.argwhere(np.isfinite(self.stamp))
-        return idx, self.logodds[tuple(idx.T)] >= self.threshold
+        flat = np.flatnonzero(np.isfinite(self.stamp))
+        return np.stack(np.unravel_index(flat, self.shape), axis=-1), self.logodds.ravel()[flat] >= self.threshold
 
     def occupied_centres(self) -> np.ndarray:
         """Centres ``(N, 3)`` of the occupied cells."""
         idx, occ = self.known()
         return self.lo + (idx[occ] + 0.5) * self.p.octomap_resolution
 
-    def octomap_binary(self) -> tuple[bytes, int]:
-        """The known cells as octomap binary tree data (no header) and the tree's node count."""
+    def octomap_binary(self, free: bool = True) -> tuple[bytes, int]:
+        """The known cells (``free=False``: the occupied ones only, all a collision check needs) as octomap binary
+        tree data (no header) and the tree's node count."""
         idx, occ = self.known()
+        if not free:
+            idx, occ = idx[occ], occ[occ]
         keys = idx + self.index0 + KEY_OFFSET
         return octomap_binary_data(morton_keys(keys), np.where(occ, OCCUPIED, FREE))

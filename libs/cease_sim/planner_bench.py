@@ -55,7 +55,7 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
                     points.append(len(cloud))
             t0 = time.perf_counter()
             scene = CollisionScene(arm, defaults.planner)
-            data, _ = omap.octomap_binary()
+            data, _ = omap.octomap_binary(free=False)
             scene.set_map(data, defaults.octree.octomap_resolution, omap.occupied_centres())
             scene.set_boxes(base.boxes)
             export_ms.append((time.perf_counter() - t0) * 1e3)

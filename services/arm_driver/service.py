@@ -35,6 +35,7 @@ class ArmDriverParams:
     horizon: float = 1.0
     steps: int = 10
     start_tolerance: float = 0.05  # rad: how far a new trajectory may start from the arm's configuration
+    speed_tolerance: float = 0.25  # rad/s: and from its speed (about what the acceleration limit gives in 60 ms)
     watchdog: WatchdogParams | None = None
 
 
@@ -81,6 +82,9 @@ class ArmDriver:
         gap = float(np.max(np.abs(traj(now)[0] - self.q)))
         if gap > self.p.start_tolerance:
             raise ValueError(f"q: trajectory {b['id']} is {gap:.3f} rad from the arm at its start; refused")
+        jump = float(np.max(np.abs(traj.velocity(now) - self.qd)))
+        if jump > self.p.speed_tolerance:
+            raise ValueError(f"q: trajectory {b['id']} starts {jump:.2f} rad/s off the arm's speed; refused")
         if self.stopped_by:
             return  # held by a protective stop: the planner plans again from where the arm is once it is released
         self.trajectory, self.trajectory_id, self.mode, self.reason = traj, b["id"], "follow", b["kind"]

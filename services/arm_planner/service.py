@@ -148,7 +148,7 @@ class ArmPlanner:
 
     def refresh_map(self) -> None:
         if self.map_dirty:
-            data, _ = self.map.octomap_binary()
+            data, _ = self.map.octomap_binary(free=False)
             occupied = self.map.occupied_centres()
             for scene in self.scenes:
                 scene.set_map(data, self.p.octree.octomap_resolution, occupied)
@@ -206,9 +206,11 @@ class ArmPlanner:
         self._publish(brake.then(tail), "replan")
 
     def driver_holding(self, now: float) -> bool:
-        """The driver holds the arm before our trajectory is over (it refused it or a protective stop braked it)."""
-        settled = now - self.published_at > 0.3  # its status after our last trajectory has arrived
-        return self.driver is not None and self.driver["mode"] == "holding" and now < self.trajectory.end and settled
+        """The driver holds the arm away from where our trajectory has it now (it refused or deferred it, or a
+        protective stop braked it)."""
+        if self.driver is None or self.driver["mode"] != "holding" or now - self.published_at <= 0.3:
+            return False  # (0.3 s: its status after our last trajectory has arrived)
+        return float(np.max(np.abs(self.q - self.trajectory(now)[0]))) > self.p.goal_tolerance
 
     def check(self) -> None:
         """The periodic check, after the planner's status (a heartbeat the arm driver's watchdog listens to: sent
