@@ -17,7 +17,7 @@ GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
 PARAMS = WatchdogParams(
     (Stream("feeder", "main", "beat", "cease/arm_status/v1", 0.15),), ("feeder/main",), cpe_grace=0.3
 )
-BEAT = {"mode": "holding", "trajectory_id": 0, "stopped_by": "", "reason": ""}
+BEAT = {"mode": "holding", "trajectory_id": 0, "stopped_by": "", "reason": "", "speed_scale": 1.0}
 
 
 class Rig:

@@ -6,13 +6,17 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import zenoh
+from fuzz_payloads import malformed
 from zenoh_helpers import CELL_SERVICES, alive, status, wait
 
 from cease_runtime.loopback import free_port, pids, write_loopback_deploy
+from cease_runtime.schemas import default_registry
 from cease_runtime.zenoh_transport import open_session
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,9 +89,13 @@ def test_every_key_carries_data_and_every_status_answers(cell):
 def test_malformed_payloads_are_rejected_counted_and_survived(cell):
     session, name = cell["session"], cell["name"]
     before = status(session, name)
+    registry, rng, sent = default_registry(), np.random.default_rng(3), 0
+    schemas = {sub["key"]: sub["schema"] for sub in _subscribed_schemas()}
     for key in SUBSCRIBED:
-        for payload in (b"\x00garbage", b"\x81\xa3foo\x01"):  # not msgpack; an envelope without fields
+        for _, payload in malformed(schemas[key], registry, rng):
             session.put(f"cease/{name}/{key}", payload)
+            sent += 1
+    assert sent >= 500
     expected = {s for subs in SUBSCRIBED.values() for s in subs}
 
     def all_counted() -> bool:
@@ -95,7 +103,26 @@ def test_malformed_payloads_are_rejected_counted_and_survived(cell):
         return all(now.get(s, {}).get("rejected_total", 0) > before[s]["rejected_total"] for s in expected)
 
     wait(all_counted, 60, "rejections counted by every subscriber")
+    time.sleep(2.0)
     assert set(SERVICES) <= alive(session, name)
+    assert "restart" not in (cell["tmp"] / "launch.log").read_text()  # nobody died
+
+
+def _subscribed_schemas() -> list[dict]:
+    topic_schema = {
+        "joint_state": "cease/joint_state/v1",
+        "arm_plan": "cease/arm_plan/v1",
+        "head_angles": "cease/head_angles/v1",
+        "head_truth": "cease/head_truth/v1",
+        "frame": "cease/frame/v1",
+        "ground_truth": "cease/ground_truth/v1",
+        "observations": "cease/observations/v1",
+        "visibility": "cease/visibility/v1",
+        "sces": "cease/sces/v1",
+        "safe_region": "cease/safe_region/v1",
+        "vision_trajectory": "cease/vision_trajectory/v1",
+    }
+    return [{"key": k, "schema": topic_schema[k.split("/")[2]]} for k in SUBSCRIBED]
 
 
 def test_a_killed_service_is_restarted_and_the_loop_resumes(cell):

@@ -26,17 +26,19 @@ def register(kinds: argparse._SubParsersAction) -> None:
     sc.add_argument("--policy", default="cease", choices=["fixed", "tcp", "cease"])
     sc.add_argument("--seed", type=int, default=0)
     sc.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
+    sc.add_argument("--ssm", action="store_true", help="speed and separation monitoring on the arm driver")
     sc.add_argument("--out", type=Path, default=Path("out"))
     sc.set_defaults(run=run_scenario_command)
 
 
-def _run_arm(scenario, policy: str, seed: int, duration: float):
+def _run_arm(scenario, policy: str, seed: int, duration: float, ssm: bool = False):
     """One planner run on the lockstep bus; returns the contact metric and the planner's status."""
+    from cease_model.ssm import SsmParams
     from cease_sim.avoidance import ContactMetric
     from cease_sim.cell import Cell
     from cease_sim.coverage import run_lockstep
 
-    cell = Cell(scenario, policy=policy, seed=seed, planner=True)
+    cell = Cell(scenario, policy=policy, seed=seed, planner=True, ssm=SsmParams() if ssm else None)
     run = run_lockstep(cell, duration, {"contact": lambda node: ContactMetric(node, scenario, cell.arm)})
     return run.observers["contact"], run.status
 
@@ -99,12 +101,13 @@ def run_scenario_command(args: argparse.Namespace) -> int:
     if not 0 < duration <= 3600:
         raise ValueError(f"--duration: must be in (0, 3600] s, got {duration}")
     args.out.mkdir(parents=True, exist_ok=True)
-    metric, status = _run_arm(scenario, args.policy, args.seed, duration)
+    metric, status = _run_arm(scenario, args.policy, args.seed, duration, args.ssm)
     summary = metric.summary()
     planner = status.get("arm_planner/main", {})
     report = {
         "scenario": scenario.name,
         "policy": args.policy,
+        "ssm": args.ssm,
         "seed": args.seed,
         "duration_s": duration,
         "contacts": int(sum(c < 0 for _, c in metric.clearance)),
@@ -119,10 +122,11 @@ def run_scenario_command(args: argparse.Namespace) -> int:
         f"({report['contact_s']:.2f} s), minimum separation {report['min_separation_m']:.3f} m, "
         f"replans {report['replans']}, stops {report['stops']}"
     )
-    (args.out / f"{scenario.name}.json").write_text(json.dumps(report, indent=2) + "\n")
+    name = scenario.name + ("-ssm" if args.ssm else "")
+    (args.out / f"{name}.json").write_text(json.dumps(report, indent=2) + "\n")
     replans = [t for t, k in metric.events if k in ("replan", "stop")]
     title = f"{scenario.name}, {args.policy}: CPE and end-effector paths"
-    figure = args.out / f"{scenario.name}.png"
+    figure = args.out / f"{name}.png"
     cpe_and_paths(metric.cpe, replans, metric.original_tcp, np.array(metric.tcp), title, figure)
-    print(f"wrote {args.out / (scenario.name + '.json')}, {args.out / (scenario.name + '.png')}")
+    print(f"wrote {args.out / (name + '.json')}, {figure}")
     return 0

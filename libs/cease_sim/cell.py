@@ -16,6 +16,7 @@ from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.coos import Coos, CoosParams
 from cease_model.policies import working_volume_centre
 from cease_model.safe_region import SafeRegionGrid
+from cease_model.ssm import SsmParams
 from cease_model.trajectory import JointLimits
 from cease_runtime.bus import Node
 from services.arm_driver.service import ArmDriver, ArmDriverParams
@@ -67,6 +68,7 @@ class Cell:
     head: str = "sim"  # "sim": the simulated head; "feetech": the serial driver over emulated buses (real time)
     planner: bool = False  # the arm planner replans around what was seen (else the arm follows the scenario)
     watchdog: bool | None = None  # the arm driver's watchdog (default: on with the planner)
+    ssm: SsmParams | None = None  # speed and separation monitoring on the arm driver (ISO/TS 15066)
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -133,7 +135,13 @@ class Cell:
             scenario = None if self.planner else sc.arm
             watchdog = self.watchdog_params() if (self.planner if self.watchdog is None else self.watchdog) else None
             params = ArmDriverParams(
-                sc.arm.waypoints[0], ARM_LIMITS, scenario, horizon=p.horizon, steps=p.steps, watchdog=watchdog
+                sc.arm.waypoints[0],
+                ARM_LIMITS,
+                scenario,
+                horizon=p.horizon,
+                steps=p.steps,
+                watchdog=watchdog,
+                ssm=self.ssm,
             )
             return ArmDriver(node, params, self.arm)
         if name == "arm_planner":

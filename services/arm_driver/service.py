@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cease_model.arm import ArmModel
+from cease_model.ssm import SsmParams, separation, speed_scale
 from cease_model.trajectory import JointLimits, SampledTrajectory, brake_along, hold
 from cease_runtime.bus import Message, Node, QoS
 
@@ -37,6 +38,7 @@ class ArmDriverParams:
     start_tolerance: float = 0.05  # rad: how far a new trajectory may start from the arm's configuration
     speed_tolerance: float = 0.25  # rad/s: and from its speed (about what the acceleration limit gives in 60 ms)
     watchdog: WatchdogParams | None = None
+    ssm: SsmParams | None = None  # speed and separation monitoring (ISO/TS 15066) from the tracked SCEs
 
 
 class ArmDriver:
@@ -49,12 +51,22 @@ class ArmDriver:
         self.mode = "follow" if params.scenario is not None else "holding"
         self.stopped_by: dict[str, str] = {}
         self.reason = "start" if params.scenario is None else ""
+        self.tau, self.k = 0.0, 1.0  # path time on the trajectory, and the speed scale (1 without SSM)
+        self.sces = (np.zeros((0, 3)), np.zeros(0))
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if params.watchdog is None else self._watch(params.watchdog)
+        if params.ssm is not None:
+            node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.timer(1.0 / params.control_hz, self.control)
         node.timer(1.0 / params.plan_rate_hz, self.publish_plan)
         node.timer(1.0 / params.status_hz, self.publish_status)
+
+    def on_sces(self, msg: Message) -> None:
+        x, radius = msg.body["x"], msg.body["radius"]
+        if len(x) != len(radius):
+            raise ValueError(f"radius: {len(radius)} radii for {len(x)} SCEs")
+        self.sces = (x, radius)
 
     def _watch(self, params: WatchdogParams) -> Watchdog:
         dog = Watchdog(params)
@@ -78,11 +90,11 @@ class ArmDriver:
             self.watchdog.plan(b["kind"], self.node.now())
         q = self.arm.check_configurations(b["q"])
         traj = SampledTrajectory(b["t0_ns"] * 1e-9, b["dt"], q)
-        now = self.node.now()
+        now = self.tau  # trajectories run on path time (the clock, unless speed scaling holds the arm back)
         gap = float(np.max(np.abs(traj(now)[0] - self.q)))
         if gap > self.p.start_tolerance:
             raise ValueError(f"q: trajectory {b['id']} is {gap:.3f} rad from the arm at its start; refused")
-        jump = float(np.max(np.abs(traj.velocity(now) - self.qd)))
+        jump = float(np.max(np.abs(self.k * traj.velocity(now) - self.qd)))
         if jump > self.p.speed_tolerance:
             raise ValueError(f"q: trajectory {b['id']} starts {jump:.2f} rad/s off the arm's speed; refused")
         if self.stopped_by:
@@ -128,28 +140,45 @@ class ArmDriver:
 
     def brake(self, reason: str) -> None:
         """Stop along the current path within the acceleration limits, then hold."""
-        now = self.node.now()
-        dt = 0.01
-        ahead = SampledTrajectory(now, dt, self.trajectory(now + dt * np.arange(int(4.0 / dt))))
-        self.trajectory, self.mode, self.reason = brake_along(ahead, now, self.p.limits), "braking", reason
+        dt, tau = 0.01, self.tau
+        ahead = SampledTrajectory(tau, dt, self.trajectory(tau + dt * np.arange(int(4.0 / dt))))
+        self.trajectory, self.mode, self.reason = brake_along(ahead, tau, self.p.limits), "braking", reason
+
+    def speed_scale(self, dt: float) -> float:
+        """Speed and separation monitoring: the scale the nearest SCE envelope allows, reached at ``rate``."""
+        p = self.p.ssm
+        caps = self.arm.capsules_at(self.q)
+        ahead = self.arm.capsules_at(self.trajectory(self.tau + dt)[0])
+        moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
+        speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
+        x, radius = self.sces
+        target = speed_scale(separation(x, radius, caps), speed, p)
+        return float(np.clip(target, self.k - p.rate * dt, self.k + p.rate * dt))
 
     def control(self) -> None:
         t = self.node.now()
         if self.watchdog is not None:
             self.check_watchdog(t)
         dt = 1.0 / self.p.control_hz
-        q = self.trajectory(t)[0]
+        if self.p.ssm is None:
+            self.tau = t
+        else:
+            self.k = self.speed_scale(dt)
+            self.tau += self.k * dt
+        q = self.trajectory(self.tau)[0]
         self.qd = (q - self.q) / dt
         self.q = q
-        if self.mode == "braking" and isinstance(self.trajectory, SampledTrajectory) and t >= self.trajectory.end:
+        braked = isinstance(self.trajectory, SampledTrajectory) and self.tau >= self.trajectory.end
+        if self.mode == "braking" and braked:
             self.mode = "holding"
             self.publish_status()
-        self.node.publish("joint_state", "cease/joint_state/v1", {"q": self.q, "qd": self.qd}, QoS.COMMAND)
+        body = {"q": self.q, "qd": self.qd, "path_time_ns": round(self.tau * 1e9)}
+        self.node.publish("joint_state", "cease/joint_state/v1", body, QoS.COMMAND)
 
     def publish_plan(self) -> None:
         t0 = self.node.now_ns()
         dt = self.p.horizon / self.p.steps
-        q = self.trajectory(t0 * 1e-9 + dt * np.arange(self.p.steps + 1))
+        q = self.trajectory(self.tau + self.k * dt * np.arange(self.p.steps + 1))
         self.node.publish("arm_plan", "cease/arm_plan/v1", {"t0_ns": t0, "dt": dt, "q": q}, QoS.COMMAND)
 
     def publish_status(self) -> None:
@@ -158,5 +187,6 @@ class ArmDriver:
             "trajectory_id": self.trajectory_id,
             "stopped_by": ",".join(sorted(self.stopped_by)),
             "reason": self.reason[:400],
+            "speed_scale": round(self.k, 4),
         }
         self.node.publish("arm_status", "cease/arm_status/v1", body, QoS.COMMAND)

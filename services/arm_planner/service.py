@@ -70,6 +70,7 @@ class ArmPlanner:
         self.checked_in = self.scene
         self.map_dirty = False
         self.q: np.ndarray | None = None
+        self.path_time: float | None = None  # where on its trajectory the driver is (behind the clock under SSM)
         self.driven: deque[np.ndarray] = deque(maxlen=300)  # the last 3 s of joint states at 100 Hz
         self.driver: dict | None = None
         self.cpe = 0.0
@@ -107,6 +108,8 @@ class ArmPlanner:
     def on_joint_state(self, msg: Message) -> None:
         self.q = self.arm.check_configurations(msg.body["q"])[0]
         self.driven.append(self.q)
+        if "path_time_ns" in msg.body:
+            self.path_time = msg.body["path_time_ns"] * 1e-9
 
     def on_status(self, msg: Message) -> None:
         self.driver = msg.body
@@ -132,7 +135,7 @@ class ArmPlanner:
         return w[k + 1], float(t[k + 1] - t[k])
 
     def _publish(self, traj: SampledTrajectory, kind: str) -> None:
-        self.trajectory, self.kind, self.published_at = traj, kind, self.node.now()
+        self.trajectory, self.kind, self.published_at = traj, kind, self.now()
         self.body = {
             "id": self.next_id,
             "kind": kind,
@@ -167,9 +170,10 @@ class ArmPlanner:
         if self.checked_in.first_collision(traj(t)) >= 0:
             self.counts["blocked_map"] += 1
             return "collision"
-        if self.cpe > self.p.cpe_threshold and now - self.last_cpe_replan >= self.p.cpe_holdoff and now < traj.end:
+        wall = self.node.now()
+        if self.cpe > self.p.cpe_threshold and wall - self.last_cpe_replan >= self.p.cpe_holdoff and now < traj.end:
             self.counts["blocked_cpe"] += 1
-            self.last_cpe_replan = now
+            self.last_cpe_replan = wall
             return "cpe"
         return ""
 
@@ -230,10 +234,14 @@ class ArmPlanner:
         }
         self.node.publish("status", "cease/planner_status/v1", body)
 
+    def now(self) -> float:
+        """Trajectory time: the driver's path time (the clock unless speed scaling holds it back)."""
+        return self.node.now() if self.path_time is None else self.path_time
+
     def _check(self) -> None:
         if self.q is None or self.done:
             return
-        now = self.node.now()
+        now = self.now()
         if self.trajectory is None:
             self.start_segment(now)
             return
@@ -250,8 +258,8 @@ class ArmPlanner:
         if self.driver is not None and self.driver["stopped_by"]:
             return  # a protective stop holds the arm; plan again once it is released
         if self.kind == "stop" or self.driver_holding(now):
-            if now >= self.retry_at:
-                self.retry_at = now + self.p.retry_s
+            if self.node.now() >= self.retry_at:
+                self.retry_at = self.node.now() + self.p.retry_s
                 self.replan(now, "retry")
             return
         why = self.blocked(now)

@@ -43,7 +43,11 @@ class ServoDriver:
         b = msg.body
         if b["rig"] != self.p.rig:
             raise ValueError(f"rig: trajectory for {b['rig']!r} on {self.p.rig!r}'s key")
-        self.trajectory = (b["t0_ns"], b["dt"], np.asarray(b["states"], float))
+        states = np.asarray(b["states"], float)
+        lo, hi = self.head.lower, self.head.upper
+        if np.any(states < lo - 1e-9) or np.any(states > hi + 1e-9):
+            raise ValueError(f"states: outside the head's range [{lo.tolist()}, {hi.tolist()}] rad; refused")
+        self.trajectory = (b["t0_ns"], b["dt"], states)
 
     def goal(self) -> np.ndarray | None:
         if self.trajectory is None:

@@ -1,0 +1,60 @@
+"""Speed and separation monitoring (ISO/TS 15066 eq. 1) and the arm driver slowing for a close SCE."""
+
+import numpy as np
+import pytest
+
+from cease_model.arm import load_jaka_zu7
+from cease_model.ssm import SsmParams, allowed_speed, protective_separation, separation, speed_scale
+from cease_model.trajectory import JointLimits, min_jerk_segment
+from cease_runtime.bus import Node, QoS
+from cease_runtime.lockstep import LockstepTransport
+from services.arm_driver.service import ArmDriver, ArmDriverParams
+
+P = SsmParams()
+ARM = load_jaka_zu7()
+LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
+START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+
+
+def test_protective_separation_is_iso_ts_15066_eq_1():
+    v_r = 0.5
+    s_h, s_r, s_s = P.v_h * (P.t_r + P.t_s), v_r * P.t_r, v_r * P.t_s / 2
+    assert protective_separation(v_r, P) == pytest.approx(s_h + s_r + s_s + P.c + P.z)
+
+
+@pytest.mark.parametrize("v_r", [0.0, 0.3, 1.2])
+def test_allowed_speed_inverts_the_separation(v_r):
+    assert allowed_speed(protective_separation(v_r, P), P) == pytest.approx(v_r)
+    assert allowed_speed(0.1, P) == 0.0  # closer than the human's own reach in the reaction and stop time
+
+
+def test_speed_scale_and_separation():
+    assert speed_scale(10.0, 1.0, P) == 1.0 and speed_scale(0.0, 1.0, P) == 0.0
+    assert speed_scale(protective_separation(0.5, P), 1.0, P) == pytest.approx(0.5)
+    caps = np.array([[0.0, 0, 0, 1, 0, 0, 0.1]])
+    assert separation(np.array([[0.5, 1.0, 0]]), np.array([0.2]), caps) == pytest.approx(0.7)
+    assert separation(np.zeros((0, 3)), np.zeros(0), caps) == np.inf
+
+
+@pytest.mark.parametrize("near", [False, True])
+def test_the_driver_slows_as_an_sce_closes_in(near):
+    bus = LockstepTransport()
+    driver = ArmDriver(Node(bus, "t", "arm_driver", "main"), ArmDriverParams(START, LIMITS, ssm=P), ARM)
+    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    hand = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.45 if near else 3.0]
+    sces = {"ids": np.zeros(1, np.int32), **{k: np.zeros((1, 3)) for k in "ovw"}, "x": hand[None]}
+    sces |= {"cov": np.zeros((1, 4, 3, 3)), "u": np.ones(1), "radius": np.full(1, 0.05), "cpe": np.zeros(1)}
+    sces |= {"cpe_total": 0.0, "frame_stamp_ns": 0}
+    bus.every(0.1, lambda: tracker.publish("sces", "cease/sces/v1", sces))
+    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    scales = []
+    bus.every(0.05, lambda: scales.append(driver.k))
+    bus.run_until(2.2)
+    if near:
+        assert min(scales) < 0.9 and driver.tau < 2.1  # held back behind the clock
+    else:
+        assert min(scales) == 1.0 and driver.tau == pytest.approx(2.2, abs=0.011)
+    assert np.all(np.abs(np.diff(scales)) <= P.rate * 0.05 + 1e-9)  # the scale changes smoothly
