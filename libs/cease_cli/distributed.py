@@ -99,7 +99,9 @@ def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None
 
     warm_up()  # load the compiled kernels before declaring this service alive: alive means ready
     deploy, host, cell = _cell(args, **cell_options)
-    with ZenohTransport(load_config(host.session), deploy.cell, t0_ns) as transport:
+    with ZenohTransport(
+        load_config(deploy.session_config(host, f"{name}.{instance}")), deploy.cell, t0_ns
+    ) as transport:
         install_signal_handlers(transport.stopping)
         service = cell.build(name, instance, Node(transport, deploy.cell, name, instance))
         if t0_ns is None and not transport.wait_for_start():

@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from . import bench, distributed, experiment, servo
+from . import bench, certs, distributed, experiment, servo
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,6 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.register(sub)
     distributed.register(sub)
     servo.register(sub)
+    certs.register(sub)
     return parser
 
 

@@ -43,6 +43,14 @@ class Deploy:
     hosts: tuple[HostSpec, ...]
     clock_host: str
     head: str = "sim"
+    security: Path | None = None  # the folder `cease certs` wrote: mutual TLS and access control
+
+    def session_config(self, host: HostSpec, who: str) -> Path:
+        """The Zenoh config ``who`` (``service.instance``, ``launcher``, ``router``) uses on ``host``."""
+        if self.security is not None:
+            name = f"{who}.{host.name}" if who in ("launcher", "router") else who
+            return self.security / f"{name}.json5"
+        return host.router if who == "router" else host.session
 
     @property
     def planner(self) -> bool:
@@ -95,6 +103,7 @@ def load_deploy(path: Path | str) -> Deploy:
         hosts=tuple(hosts),
         clock_host=_clock_host(raw, path),
         head=raw.get("head", "sim"),
+        security=base / raw["security"] if "security" in raw else None,
     )
 
 

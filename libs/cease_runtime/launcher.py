@@ -47,7 +47,7 @@ class Launcher:
         self.deploy, self.host = deploy, host
         self.t0_ns = 0
         common = ["--config", str(deploy.path), "--host", host.name, *extra]
-        self.router = Child(None, cease_command("router", "--config", str(host.router)))
+        self.router = Child(None, cease_command("router", "--config", str(deploy.session_config(host, "router"))))
         self.children = [
             Child(s, cease_command("service", s.name, "--instance", s.instance, *common)) for s in host.services
         ]
@@ -61,7 +61,7 @@ class Launcher:
         time.sleep(0.5)
         for child in self.children:
             child.start()
-        self.session = open_session(load_config(self.host.session))
+        self.session = open_session(load_config(self.deploy.session_config(self.host, "launcher")))
 
     def wait_alive(self, stop, timeout: float = 120.0) -> bool:
         """Wait until every service's liveliness token is up, then fix the cell's time origin (0.5 s ahead)."""
