@@ -59,7 +59,11 @@ def test_the_planner_drives_the_arm_across_processes(tmp_path):
         time.sleep(1.0)
         assert "original" in seen["trajectory"]
         q0 = seen["q"][0]
-        wait(lambda: abs(seen["q"][-1][0] - q0[0]) > 0.5, 30, "joint 1 moving along the sweep")
+        wait(
+            lambda: abs(seen["q"][-1][0] - q0[0]) > 0.5,
+            30,
+            f"joint 1 moving along the sweep {seen['status'][-5:]} {seen['trajectory'][-8:]}",
+        )
         answers = status(session, name)
         assert answers["arm_planner/main"]["received"] > 0
         assert answers["arm_planner/main"]["rejected_total"] == 0, answers["arm_planner/main"]["rejected"]

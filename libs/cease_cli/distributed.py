@@ -87,6 +87,7 @@ def _cell(args: argparse.Namespace, **cell_options):
         out=args.out or deploy.out,
         head=deploy.head,
         planner=deploy.planner,
+        planning_thread=True,
         **cell_options,
     )
     return deploy, host, cell

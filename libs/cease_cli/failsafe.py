@@ -40,7 +40,7 @@ def register(kinds: argparse._SubParsersAction) -> None:
 class CellUnderTest:
     """The cell launched from a loopback deploy file, watched through a client session."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, scenario: str = "handover") -> None:
         import zenoh
 
         from cease_runtime.codec import decode
@@ -50,7 +50,7 @@ class CellUnderTest:
 
         port = free_port()
         self.cell = f"failsafe{port}"
-        self.deploy = write_loopback_deploy(folder, self.cell, port, list(CELL), duration=3600.0, scenario="handover")
+        self.deploy = write_loopback_deploy(folder, self.cell, port, list(CELL), duration=3600.0, scenario=scenario)
         self.log_path = folder / "launch.log"
         self.log = open(self.log_path, "w")  # noqa: SIM115 - closed in close()
         self.launcher = subprocess.Popen(

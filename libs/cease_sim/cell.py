@@ -69,6 +69,7 @@ class Cell:
     planner: bool = False  # the arm planner replans around what was seen (else the arm follows the scenario)
     watchdog: bool | None = None  # the arm driver's watchdog (default: on with the planner)
     ssm: SsmParams | None = None  # speed and separation monitoring on the arm driver (ISO/TS 15066)
+    planning_thread: bool = False  # the planner plans off its service thread (for real-time deployments)
     arm: ArmModel = field(default_factory=load_jaka_zu7)
 
     @cached_property
@@ -145,7 +146,9 @@ class Cell:
             )
             return ArmDriver(node, params, self.arm)
         if name == "arm_planner":
-            params = ArmPlannerParams(sc.arm.waypoints, sc.arm.times, sc.arm.loop, ARM_LIMITS, sc.boxes)
+            params = ArmPlannerParams(
+                sc.arm.waypoints, sc.arm.times, sc.arm.loop, ARM_LIMITS, sc.boxes, planning_thread=self.planning_thread
+            )
             return ArmPlanner(node, params, self.arm)
         rig = {r.name: r for r in sc.rigs}.get(instance)
         if name == "servo_driver" and rig is not None:

@@ -60,7 +60,7 @@ class Watchdog:
             self.cpe_high_since = t
 
     def plan(self, kind: str, t: float) -> None:
-        if kind != "stop":
+        if kind not in ("stop", "brake"):  # a brake alone is no plan yet
             self.safe_plan_at = t
 
     def faults(self, now: float) -> list[str]:

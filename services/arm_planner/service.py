@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -54,6 +55,7 @@ class ArmPlannerParams:
     self_padding: float = 0.05  # cloud points this close to the arm are the arm
     retry_s: float = 0.5  # s between planning attempts while stopped for want of a path
     dt: float = 0.01
+    planning_thread: bool = False  # plan off the service thread (real time); the lockstep run plans in line
 
 
 class ArmPlanner:
@@ -68,8 +70,16 @@ class ArmPlanner:
         for scene in self.scenes:
             scene.set_boxes(params.boxes)
         self.checked_in = self.scene
+        self.executor = ThreadPoolExecutor(1, "planning") if params.planning_thread else None
+        self.worker_scenes = (CollisionScene(arm, params.planner), CollisionScene(arm, relaxed))
+        for scene in self.worker_scenes:
+            scene.set_boxes(params.boxes)
+        self.pending: tuple | None = None
+        self.map_data: tuple | None = None
+        self.last_sces: dict | None = None
         self.map_dirty = False
         self.q: np.ndarray | None = None
+        self.qd = np.zeros(arm.nq)
         self.path_time: float | None = None  # where on its trajectory the driver is (behind the clock under SSM)
         self.driven: deque[np.ndarray] = deque(maxlen=300)  # the last 3 s of joint states at 100 Hz
         self.driver: dict | None = None
@@ -107,6 +117,7 @@ class ArmPlanner:
     # inputs -------------------------------------------------------------------------------------------------
     def on_joint_state(self, msg: Message) -> None:
         self.q = self.arm.check_configurations(msg.body["q"])[0]
+        self.qd = msg.body["qd"]
         self.driven.append(self.q)
         if "path_time_ns" in msg.body:
             self.path_time = msg.body["path_time_ns"] * 1e-9
@@ -115,7 +126,7 @@ class ArmPlanner:
         self.driver = msg.body
 
     def on_sces(self, msg: Message) -> None:
-        b = msg.body
+        b = self.last_sces = msg.body
         for scene in self.scenes:
             scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
         self.cpe = float(b["cpe_total"])
@@ -152,9 +163,9 @@ class ArmPlanner:
     def refresh_map(self) -> None:
         if self.map_dirty:
             data, _ = self.map.octomap_binary(free=False)
-            occupied = self.map.occupied_centres()
+            self.map_data = (data, self.p.octree.octomap_resolution, self.map.occupied_centres())
             for scene in self.scenes:
-                scene.set_map(data, self.p.octree.octomap_resolution, occupied)
+                scene.set_map(*self.map_data)
             self.map_dirty = False
 
     def start_segment(self, now: float) -> None:
@@ -179,42 +190,72 @@ class ArmPlanner:
 
     def replan(self, now: float, why: str) -> None:
         """Brake along the current trajectory (or stay, if the driver holds the arm), then a new path from the stop to
-        the segment's goal; only the brake when no path exists."""
+        the segment's goal; only the brake when no path exists. With a planning thread the brake goes out at once
+        and the path follows when found (the check keeps beating meanwhile)."""
         goal, _ = self._goal(self.segment)
         if self.driver_holding(now):
             brake = hold(self.q, now, self.p.dt)
         else:
             brake = brake_along(self.trajectory, now, self.p.limits)
-        t0 = time.perf_counter()
         if brake.end <= now + 1e-9 and self.scene.collides_one(brake.goal):
             back = retreat_path(self.scene, np.array([*self.driven, brake.goal]))
             if back is not None:  # stopped too close to plan: back out along the way it came first
                 brake = brake.then(time_parameterize(back, self.p.limits, brake.end, self.p.dt))
                 self.counts["retreats"] += 1
-        scene = self.scene
         ends = np.stack([brake.goal, goal])
-        if self.scene.collides(ends).any() and not self.tight_scene.collides(ends).any():
-            scene = self.tight_scene  # the arm or its goal is too close to an obstacle: plan with the margins cut
-            self.counts["tight_plans"] += 1
-        tail = path_motion(scene, brake.goal, goal, self.p.limits, brake.end, self.p.dt)
-        self.checked_in = scene  # a motion is checked with the margins it was planned with
+        tight = bool(self.scene.collides(ends).any() and not self.tight_scene.collides(ends).any())
+        self.counts["tight_plans"] += tight  # the arm or its goal is too close: plan with the margins cut
+        self.checked_in = self.tight_scene if tight else self.scene  # checked with the margins it was planned with
+        job = (brake, goal, tight, why, time.perf_counter())
+        if self.executor is None:
+            self.finish_replan(job, self._solve(self.scenes, brake, goal, tight))
+            return
+        self._publish(brake, "brake")
+        self.worker_scenes_update()
+        self.pending = (self.executor.submit(self._solve, self.worker_scenes, brake, goal, tight), job)
+
+    def _solve(self, scenes, brake: SampledTrajectory, goal: np.ndarray, tight: bool) -> SampledTrajectory | None:
+        return path_motion(scenes[tight], brake.goal, goal, self.p.limits, brake.end, self.p.dt)
+
+    def finish_replan(self, job: tuple, tail: SampledTrajectory | None) -> None:
+        brake, _, _, why, t0 = job
         self.plan_ms.append((time.perf_counter() - t0) * 1e3)
         outcome = "no path" if tail is None else "ok"
-        log.info("replan at %.2f s (%s): %s in %.0f ms", now, why, outcome, self.plan_ms[-1])
+        log.info("replan at %.2f s (%s): %s in %.0f ms", brake.t0, why, outcome, self.plan_ms[-1])
         if tail is None:
             self.counts["no_path"] += 1
             if self.kind != "stop":
                 self._publish(brake, "stop")
             return
+        late = self.now() - brake.end  # the path came after the brake ended: wait there until now, then go
+        if late > 0:
+            wait = SampledTrajectory(
+                brake.end, brake.dt, np.repeat(brake.goal[None], int(np.ceil(late / brake.dt)) + 1, 0)
+            )
+            brake, tail = brake.then(wait), SampledTrajectory(wait.end, tail.dt, tail.q)
         self.counts["replans"] += 1
         self._publish(brake.then(tail), "replan")
 
+    def worker_scenes_update(self) -> None:
+        """The planning thread's own scenes get the main thread's map and SCEs (no scene is shared)."""
+        for scene in self.worker_scenes:
+            if self.map_data is not None:
+                scene.set_map(*self.map_data)
+            if self.last_sces is not None:
+                b = self.last_sces
+                scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown(wait=True, cancel_futures=True)
+
     def driver_holding(self, now: float) -> bool:
-        """The driver holds the arm away from where our trajectory has it now (it refused or deferred it, or a
-        protective stop braked it)."""
-        if self.driver is None or self.driver["mode"] != "holding" or now - self.published_at <= 0.3:
-            return False  # (0.3 s: its status after our last trajectory has arrived)
-        return float(np.max(np.abs(self.q - self.trajectory(now)[0]))) > self.p.goal_tolerance
+        """The arm rests away from where our trajectory has it now: the driver refused or deferred our trajectory,
+        or a protective stop braked it (then plan again from where the arm is)."""
+        if self.driver is None or now - self.published_at <= 0.3 or np.abs(self.qd).max() > 1e-3:
+            return False  # (0.3 s: its status after our last trajectory has arrived; moving: wait for rest)
+        off = self.driver["trajectory_id"] != self.body["id"] or self.driver["mode"] == "holding"
+        return off and float(np.max(np.abs(self.q - self.trajectory(now)[0]))) > self.p.goal_tolerance
 
     def check(self) -> None:
         """The periodic check, after the planner's status (a heartbeat the arm driver's watchdog listens to: sent
@@ -239,6 +280,13 @@ class ArmPlanner:
         return self.node.now() if self.path_time is None else self.path_time
 
     def _check(self) -> None:
+        if self.pending is not None:
+            future, job = self.pending
+            if not future.done():
+                return  # the planning thread is at work; the arm brakes meanwhile
+            self.pending = None
+            self.finish_replan(job, future.result())
+            return
         if self.q is None or self.done:
             return
         now = self.now()
