@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arm import load_jaka_zu7
 from .camera import PinholeCamera
 from .depth_processing import part_measurements
+from .link_kernels import PointIndex, broad_phase
+from .octree import OccupancyMap, OctreeParams
 from .raycast import render_depth
 from .rig import RigGeometry
 from .safe_region import SafeRegionGrid, initial_safe_region, t_s
@@ -23,3 +26,10 @@ def warm_up() -> None:
     part_measurements(cam, depth, labels, depth > 0, np.eye(3), np.zeros(3), 1, {1: 0.0})
     grid = SafeRegionGrid(RigGeometry(position=np.zeros(3)), resolution=np.deg2rad(30.0))
     t_s(initial_safe_region(grid, 3.0), grid, 2.0, 0.1, np.full(grid.size, np.nan))
+    OccupancyMap(OctreeParams(lower=(0.0, 0.0, 0.0), upper=(0.2, 0.2, 0.2))).insert(
+        np.zeros(3), np.full((1, 3), 0.1), 0.0
+    )
+    caps = load_jaka_zu7().capsules_at(np.zeros(6))
+    index = PointIndex(np.zeros((1, 3)), 0.05)
+    broad_phase(caps, np.zeros((1, 4)), index.points, index.reach, index.lo, index.block, index.dims, index.starts,
+                np.zeros((1, 6)), 0.03)  # fmt: skip
