@@ -146,6 +146,7 @@ def measure_failsafe(services: list[str], folder: Path) -> dict[str, dict[str, f
             hang = cell.time_to_stop(service, signal.SIGSTOP)
             out[service] = {"kill_ms": round(kill, 1), "hang_ms": round(hang, 1)}
             sys.stderr.write(f"  {service:18s} kill {kill:6.1f} ms   hang {hang:6.1f} ms\n")
+        cell.wait(cell.moving, 120.0, "the arm moving again after the last restart")
     finally:
         cell.close()
     return out
