@@ -112,6 +112,7 @@ def run_scenario_command(args: argparse.Namespace) -> int:
         "duration_s": duration,
         "contacts": int(sum(c < 0 for _, c in metric.clearance)),
         "contact_s": summary["contact_s"],
+        "contact_moving_s": summary["contact_moving_s"],
         "min_separation_m": summary["min_clearance_m"],
         "replans": summary["replans"],
         "stops": summary["stops"],
@@ -119,7 +120,8 @@ def run_scenario_command(args: argparse.Namespace) -> int:
     }
     print(
         f"{scenario.name} ({args.policy}, {duration:g} s): contacts {report['contacts']} "
-        f"({report['contact_s']:.2f} s), minimum separation {report['min_separation_m']:.3f} m, "
+        f"({report['contact_s']:.2f} s, {report['contact_moving_s']:.2f} s of them with the arm moving), "
+        f"minimum separation {report['min_separation_m']:.3f} m, "
         f"replans {report['replans']}, stops {report['stops']}"
     )
     name = scenario.name + ("-ssm" if args.ssm else "")

@@ -61,6 +61,7 @@ class ContactMetric:
     min_pixels: int = 20
     look_until: float = 2.0  # s: "the hand was seen at the start" means within this time
     clearance: list[tuple[float, float]] = field(default_factory=list)
+    moving: list[bool] = field(default_factory=list)  # per joint state: some joint turns faster than 0.01 rad/s
     tcp: list[np.ndarray] = field(default_factory=list)
     original_tcp: np.ndarray | None = None
     events: list[tuple[float, str]] = field(default_factory=list)  # (time, kind) of each new planner trajectory
@@ -81,6 +82,7 @@ class ContactMetric:
         t, q = msg.stamp_ns * 1e-9, msg.body["q"]
         people, _ = self.scenario.shapes(t)
         self.clearance.append((t, _clearance(self.arm.capsule_segments(q)[0], people)))
+        self.moving.append(bool(np.abs(msg.body["qd"]).max() > 0.01))
         self.tcp.append(self.arm.tcp_positions(q)[0])
         if self.reached_at is None and np.max(np.abs(q - self.scenario.arm.waypoints[-1])) <= self.goal_tolerance:
             self.reached_at = t
@@ -117,6 +119,14 @@ class ContactMetric:
         return dt * sum(c < 0 for _, c in self.clearance)
 
     @property
+    def contact_moving_s(self) -> float:
+        """Time in contact while the arm moves (a person touching a standing arm is not counted here)."""
+        if len(self.clearance) < 2:
+            return 0.0
+        dt = (self.clearance[-1][0] - self.clearance[0][0]) / (len(self.clearance) - 1)
+        return dt * sum(c < 0 and m for (_, c), m in zip(self.clearance, self.moving, strict=True))
+
+    @property
     def success(self) -> bool:
         return self.reached_at is not None and self.min_clearance >= 0.0
 
@@ -126,6 +136,7 @@ class ContactMetric:
             "reached_at_s": None if self.reached_at is None else round(self.reached_at, 2),
             "min_clearance_m": round(self.min_clearance, 4),
             "contact_s": round(self.contact_s, 3),
+            "contact_moving_s": round(self.contact_moving_s, 3),
             "replans": self.count("replan"),
             "stops": self.count("stop"),
             "hand_seen_early": self.hand_seen_early,
