@@ -105,7 +105,7 @@ def test_malformed_payloads_are_rejected_counted_and_survived(cell):
     wait(all_counted, 60, "rejections counted by every subscriber")
     time.sleep(2.0)
     assert set(SERVICES) <= alive(session, name)
-    assert "restart" not in (cell["tmp"] / "launch.log").read_text()  # nobody died
+    assert "exited with" not in (cell["tmp"] / "launch.log").read_text()  # nobody died
 
 
 def _subscribed_schemas() -> list[dict]:
