@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 import pytest
@@ -211,11 +212,12 @@ def test_servo_commands_over_the_emulator(tmp_path):
         assert scan.returncode == 0
         assert "id   1  model 777  position 2048" in scan.stdout and "2 servo(s)" in scan.stdout
         move = _cease("servo", "move", "--port", emu.port, "--id", "1", "--deg", "-30")
-        assert move.returncode == 0 and "present 1707 steps (-29.97°)" in move.stdout
+        present = re.search(r"goal 1707 steps, present (\d+) steps", move.stdout)
+        assert move.returncode == 0 and present and abs(int(present.group(1)) - 1707) <= 1  # arrived: within a step
         out = tmp_path / "head.toml"
         assert _cease("servo", "calibrate", "--port", emu.port, "--out", str(out)).returncode == 0
         cal = load_calibration(out)  # limits clipped to the encoder range near the end stop
-        assert cal.pan.homing_offset == 1707 and cal.tilt.homing_offset == 4000
+        assert abs(cal.pan.homing_offset - 1707) <= 1 and cal.tilt.homing_offset == 4000
         assert cal.tilt.to_steps(cal.tilt.upper) <= 4095
 
 

@@ -62,18 +62,10 @@ class ArmPlanner:
     def __init__(self, node: Node, params: ArmPlannerParams, arm: ArmModel) -> None:
         self.node, self.p, self.arm = node, params, arm
         self.map = OccupancyMap(params.octree)
-        self.scene = CollisionScene(arm, params.planner)
-        # the same obstacles with the margins cut (half padding, SCE envelopes at the part's own size): for leaving
-        # a start too close to plan from with the full margins
-        relaxed = replace(params.planner, padding=0.5 * params.planner.padding, sce_padding=0.0, sce_max_growth=0.0)
-        self.tight_scene = CollisionScene(arm, relaxed)
-        for scene in self.scenes:
-            scene.set_boxes(params.boxes)
+        self.scene, self.tight_scene = self._scene_pair()
         self.checked_in = self.scene
         self.executor = ThreadPoolExecutor(1, "planning") if params.planning_thread else None
-        self.worker_scenes = (CollisionScene(arm, params.planner), CollisionScene(arm, relaxed))
-        for scene in self.worker_scenes:
-            scene.set_boxes(params.boxes)
+        self.worker_scenes = self._scene_pair()  # the planning thread's own
         self.pending: tuple | None = None
         self.map_data: tuple | None = None
         self.last_sces: dict | None = None
@@ -109,6 +101,16 @@ class ArmPlanner:
         node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_status, QoS.COMMAND)
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.timer(1.0 / params.check_hz, self.check)
+
+    def _scene_pair(self) -> tuple[CollisionScene, CollisionScene]:
+        """The obstacles with the full margins, and with them cut (half padding, SCE envelopes at the part's own
+        size) for leaving a start or reaching a goal too close to plan with the full margins."""
+        p = self.p.planner
+        relaxed = replace(p, padding=0.5 * p.padding, sce_padding=0.0, sce_max_growth=0.0)
+        pair = (CollisionScene(self.arm, p), CollisionScene(self.arm, relaxed))
+        for scene in pair:
+            scene.set_boxes(self.p.boxes)
+        return pair
 
     @property
     def scenes(self) -> tuple[CollisionScene, CollisionScene]:
