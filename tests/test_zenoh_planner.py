@@ -67,7 +67,8 @@ def test_the_planner_drives_the_arm_across_processes(tmp_path):
         answers = status(session, name)
         assert answers["arm_planner/main"]["received"] > 0
         assert answers["arm_planner/main"]["rejected_total"] == 0, answers["arm_planner/main"]["rejected"]
-        assert answers["arm_driver/main"]["rejected_total"] == 0, answers["arm_driver/main"]["rejected"]
+        # the driver may refuse a trajectory that raced a brake (counted under "handler"); the planner then replans
+        assert set(answers["arm_driver/main"]["rejected"]) <= {"handler"}, answers["arm_driver/main"]["rejected"]
     finally:
         for sub in subs:
             sub.undeclare()

@@ -175,21 +175,25 @@ def run_echo(args: argparse.Namespace) -> int:
     stop = threading.Event()
     install_signal_handlers(stop)
     seen = [0]
+    lock = threading.Lock()
 
     def show(sample: zenoh.Sample) -> None:
-        try:
-            env = decode(sample.payload.to_bytes())
-        except ValueError as exc:
-            print(f"{sample.key_expr}: undecodable ({exc})", flush=True)
-            return
-        body = {
-            k: (f"array{v['shape']} {v['dtype']}" if isinstance(v, dict) and "shape" in v else v)
-            for k, v in env.body.items()
-        }
-        print(f"{sample.key_expr} #{env.seq} t={env.stamp_ns * 1e-9:.3f} {env.schema} {body}", flush=True)
-        seen[0] += 1
-        if args.count and seen[0] >= args.count:
-            stop.set()
+        with lock:  # exactly --count messages, even when samples keep arriving until the undeclare
+            if args.count and seen[0] >= args.count:
+                return
+            try:
+                env = decode(sample.payload.to_bytes())
+            except ValueError as exc:
+                print(f"{sample.key_expr}: undecodable ({exc})", flush=True)
+                return
+            body = {
+                k: (f"array{v['shape']} {v['dtype']}" if isinstance(v, dict) and "shape" in v else v)
+                for k, v in env.body.items()
+            }
+            print(f"{sample.key_expr} #{env.seq} t={env.stamp_ns * 1e-9:.3f} {env.schema} {body}", flush=True)
+            seen[0] += 1
+            if args.count and seen[0] >= args.count:
+                stop.set()
 
     session = open_session(load_config(args.session), timeout=60.0)
     try:
