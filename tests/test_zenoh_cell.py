@@ -91,10 +91,15 @@ def test_malformed_payloads_are_rejected_counted_and_survived(cell):
     before = status(session, name)
     registry, rng, sent = default_registry(), np.random.default_rng(3), 0
     schemas = {sub["key"]: sub["schema"] for sub in _subscribed_schemas()}
-    for key in SUBSCRIBED:
-        for _, payload in malformed(schemas[key], registry, rng):
-            session.put(f"cease/{name}/{key}", payload)
-            sent += 1
+    # sensor streams keep only the newest sample per key: send in rounds, one payload per key, so that a valid
+    # sample arriving meanwhile cannot hide all of a key's malformed ones
+    queues = {key: [p for _, p in malformed(schemas[key], registry, rng)] for key in SUBSCRIBED}
+    for k in range(max(len(q) for q in queues.values())):
+        for key, queue in queues.items():
+            if k < len(queue):
+                session.put(f"cease/{name}/{key}", queue[k])
+                sent += 1
+        time.sleep(0.03)
     assert sent >= 500
     expected = {s for subs in SUBSCRIBED.values() for s in subs}
 
