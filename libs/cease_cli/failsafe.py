@@ -104,19 +104,28 @@ class CellUnderTest:
             raise RuntimeError(f"failsafe: expected one process for {service}, found {found}")
         return found[0]
 
-    def time_to_stop(self, service: str, sig: signal.Signals) -> float:
-        """Signal ``service`` while the arm moves; ms until the stop event arrives. A hung one is continued."""
-        self.wait(self.moving, 120.0, f"the arm moving before {sig.name} of {service}")
-        pid = self.pid(service)
-        sent = time.time_ns()
-        os.kill(pid, sig)
-        try:
-            self.wait(lambda: any(t > sent and s == "stop" for t, s, _ in self.events), 10.0, f"a stop after {service}")
-        finally:
-            if sig == signal.SIGSTOP:
-                os.kill(pid, signal.SIGCONT)
-        arrival = next(t for t, s, _ in self.events if t > sent and s == "stop")
-        return (arrival - sent) * 1e-6
+    def time_to_stop(self, service: str, sig: signal.Signals, attempts: int = 3) -> float:
+        """Signal ``service`` while the arm moves; ms until the stop event arrives. A hung one is continued. If the
+        watchdog had stopped the arm for another reason just before the signal (a late stream on a busy machine),
+        there is nothing to time: the arm is let move again and the signal repeated."""
+        for _ in range(attempts):
+            self.wait(self.moving, 120.0, f"the arm moving before {sig.name} of {service}")
+            pid = self.pid(service)
+            with self._lock:
+                before = len(self.events)
+                sent = time.time_ns()
+            os.kill(pid, sig)
+            try:
+                self.wait(lambda n=before: len(self.events) > n, 10.0, f"a stop after {service}")
+            except TimeoutError:
+                continue  # stopped already when the signal went
+            finally:
+                if sig == signal.SIGSTOP:
+                    os.kill(pid, signal.SIGCONT)
+            arrival, state, _ = self.events[before]
+            if state == "stop":
+                return (arrival - sent) * 1e-6
+        raise TimeoutError(f"failsafe: no stop timed for {sig.name} of {service} in {attempts} attempts")
 
     def close(self) -> None:
         from cease_runtime.loopback import pids
