@@ -15,7 +15,7 @@ import zenoh
 from fuzz_payloads import malformed
 from zenoh_helpers import CELL_SERVICES, alive, status, wait
 
-from cease_runtime.loopback import free_port, pids, write_loopback_deploy
+from cease_runtime.loopback import free_port, pids, stop_launcher, write_loopback_deploy
 from cease_runtime.schemas import default_registry
 from cease_runtime.zenoh_transport import open_session
 
@@ -63,15 +63,8 @@ def cell(tmp_path_factory):
         yield {"name": name, "session": session, "deploy": deploy, "tmp": tmp, "launcher": launcher}
     finally:
         session.close()
-        if launcher.poll() is None:
-            launcher.send_signal(signal.SIGTERM)
-            try:
-                launcher.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(launcher.pid, signal.SIGKILL)
+        stop_launcher(launcher, deploy)
         log.close()
-        for pid in pids(str(deploy)):  # nothing may outlive the launcher
-            os.kill(pid, signal.SIGKILL)
 
 
 def test_every_key_carries_data_and_every_status_answers(cell):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -13,7 +11,7 @@ import zenoh
 from zenoh_helpers import CELL_SERVICES, alive, status, wait
 
 from cease_runtime.codec import decode
-from cease_runtime.loopback import free_port, pids, write_loopback_deploy
+from cease_runtime.loopback import free_port, stop_launcher, write_loopback_deploy
 from cease_runtime.schemas import default_registry
 from cease_runtime.zenoh_transport import open_session
 
@@ -73,11 +71,5 @@ def test_the_planner_drives_the_arm_across_processes(tmp_path):
         for sub in subs:
             sub.undeclare()
         session.close()
-        launcher.send_signal(signal.SIGTERM)
-        try:
-            launcher.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(launcher.pid, signal.SIGKILL)
+        stop_launcher(launcher, deploy)
         log.close()
-        for pid in pids(str(deploy)):
-            os.kill(pid, signal.SIGKILL)

@@ -128,20 +128,13 @@ class CellUnderTest:
         raise TimeoutError(f"failsafe: no stop timed for {sig.name} of {service} in {attempts} attempts")
 
     def close(self) -> None:
-        from cease_runtime.loopback import pids
+        from cease_runtime.loopback import stop_launcher
 
         for sub in self._subs:
             sub.undeclare()
         self.session.close()
-        if self.launcher.poll() is None:
-            self.launcher.send_signal(signal.SIGTERM)
-            try:
-                self.launcher.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.launcher.pid, signal.SIGKILL)
+        stop_launcher(self.launcher, self.deploy)
         self.log.close()
-        for pid in pids(str(self.deploy)):
-            os.kill(pid, signal.SIGKILL)
 
 
 def measure_failsafe(services: list[str], folder: Path) -> dict[str, dict[str, float]]:

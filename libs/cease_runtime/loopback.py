@@ -4,6 +4,8 @@ benchmarks that start a real cell use."""
 from __future__ import annotations
 
 import json
+import os
+import signal
 import socket
 import subprocess
 from pathlib import Path
@@ -49,3 +51,15 @@ def pids(pattern: str) -> list[int]:
     """Processes whose command line contains ``pattern``."""
     out = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
     return [int(p) for p in out.stdout.split()]
+
+
+def stop_launcher(launcher: subprocess.Popen, deploy: Path, grace: float = 30.0) -> None:
+    """SIGTERM a launcher, SIGKILL its group if it does not stop within ``grace``, then any process of ``deploy``."""
+    if launcher.poll() is None:
+        launcher.send_signal(signal.SIGTERM)
+        try:
+            launcher.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(launcher.pid, signal.SIGKILL)
+    for pid in pids(str(deploy)):  # nothing may outlive the launcher
+        os.kill(pid, signal.SIGKILL)

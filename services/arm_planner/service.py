@@ -267,7 +267,7 @@ class ArmPlanner:
 
     def publish_status(self) -> None:
         body = {
-            "trajectory_id": self.next_id - 1 if self.body is not None else 0,
+            "trajectory_id": self.body["id"] if self.body is not None else 0,
             "kind": self.kind,
             "segment": self.segment,
             "blocked": self.last_blocked,
