@@ -135,3 +135,44 @@ def test_the_detector_error_model_misses_small_people_and_delays_a_frame():
     found = [BODY in m.body["ids"].tolist() for m in obs]
     assert len(obs) == 60
     assert sum(found[1:31]) <= 8 and sum(found[32:]) >= 14  # p ≈ 0.07 vs 0.73 (README); frame 31 is one frame late
+
+
+def test_tracker_publishes_when_every_rig_reported_or_after_the_coalescing_window(cell):
+    b = Bench(cell, "tracker", "main")
+    x = np.array([1.0, 0.0, 0.3])
+    b.feed(0.205, "perception", "left", "observations", "cease/observations/v1", _observation("left", BODY, x, 1e-4))
+    b.feed(0.207, "perception", "right", "observations", "cease/observations/v1", _observation("right", BODY, x, 1e-4))
+    b.feed(0.405, "perception", "left", "observations", "cease/observations/v1", _observation("left", BODY, x, 1e-4))
+    stamps = [round(m.stamp_ns * 1e-6, 1) for m in b.published("sces", "cease/sces/v1", 0.62)]
+    # heartbeats every 0.1 s when the SCEs are ≥ 50 ms old; both rigs in at 0.207 → at once; the left rig alone at
+    # 0.405 → 10 ms later (the right one's frame never came)
+    assert stamps == [0.0, 100.0, 200.0, 207.0, 300.0, 400.0, 415.0, 500.0, 600.0]
+
+
+def test_the_scheduler_plans_on_new_sces_at_most_at_its_rate(cell):
+    b = Bench(cell, "scheduler", "main")
+    grid = cell.grids["left"]
+    region = {"depth": np.full(grid.size, 3.0), "reason": np.zeros(grid.size, np.uint8)}
+    region["source"] = np.arange(grid.size, dtype=np.int32)
+    empty = {"ids": np.zeros(0, np.int32), **{k: np.zeros((0, 3)) for k in "xovw"}, "cov": np.zeros((0, 4, 3, 3))}
+    empty |= {"u": np.zeros(0), "radius": np.zeros(0), "cpe": np.zeros(0), "cpe_total": 0.0, "frame_stamp_ns": 0}
+    for r in ("left", "right"):
+        b.feed(0.01, "tracker", "main", f"safe_region/{r}", "cease/safe_region/v1", {"rig": r, **region})
+        b.feed(0.01, "servo_driver", r, "head_angles", "cease/head_angles/v1", _angles(r, [0.0, 0.17]))
+    b.feed(0.01, "arm_driver", "main", "arm_plan", "cease/arm_plan/v1", {"t0_ns": 0, "dt": 0.1, "q": Q[None]})
+    for k in range(12):  # SCEs at 30 Hz from 0.02 s to 0.387 s
+        b.feed(0.02 + k / 30, "tracker", "main", "sces", "cease/sces/v1", empty)
+    out = b.published("vision_trajectory/left", "cease/vision_trajectory/v1", 0.75)
+    planned = [round(m.body["t0_ns"] * 1e-6, 1) for m in out]
+    # on the first SCEs, then every third (≥ 75 ms after the last plan); after they stop, the 10 Hz heartbeat
+    # plans when 150 ms have passed (a degraded 5 Hz: the watchdog stops the arm on SCEs that old)
+    assert planned == [20.0, 120.0, 220.0, 320.0, 500.0, 700.0]
+
+
+def test_the_servo_driver_commands_a_new_trajectory_on_arrival(cell):
+    b = Bench(cell, "servo_driver", "left")
+    states = np.tile([0.3, 0.1], (11, 1))
+    body = {"rig": "left", "policy": "cease", "t0_ns": 13_000_000, "dt": 0.1, "states": states, "frame_stamp_ns": 0}
+    b.feed(0.013, "scheduler", "main", "vision_trajectory/left", "cease/vision_trajectory/v1", body)
+    b.bus.run_until(0.0131)  # between the 50 Hz cycles at 0 and 20 ms
+    np.testing.assert_allclose(b.service.head.goal, [0.3, 0.1])

@@ -11,7 +11,7 @@ import numpy as np
 from cease_model.bench_scene import coos_bench_input
 from cease_model.cell import default_coos
 
-from . import arm_bench, failsafe, perception_bench, ros2_bench
+from . import arm_bench, failsafe, perception_bench, pipeline_bench, ros2_bench
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     coos.add_argument("--seed", type=int, default=0)
     coos.add_argument("--json", action="store_true", help="print one JSON object")
     coos.set_defaults(run=run_coos)
-    register_pipeline(kinds)
+    pipeline_bench.register(kinds)
     register_servo(kinds)
     planner = kinds.add_parser("planner", help="replanning time and octree update time on the avoidance scenes")
     planner.add_argument("--trials", type=int, default=3, help="jittered hands per position A-D (default 3)")
@@ -105,72 +105,6 @@ def run_coos(args: argparse.Namespace) -> int:
             f"p99 {old['p99_ms']:.2f} ms, {old['candidates']} candidates; speed-up {result['speedup']:.2f}×, "
             f"plans {'identical' if result['identical_plans'] else 'DIFFERENT'} on all {result['cycles']} cycles"
         )
-    return 0
-
-
-def register_pipeline(kinds: argparse._SubParsersAction) -> None:
-    pipe = kinds.add_parser("pipeline", help="frame → servo command latency with every service its own process")
-    pipe.add_argument("--duration", type=float, default=20.0, help="seconds measured (after a 3 s warm-up)")
-    pipe.add_argument("--json", action="store_true")
-    pipe.set_defaults(run=run_pipeline)
-
-
-def run_pipeline(args: argparse.Namespace) -> int:
-    import threading
-    from collections import Counter
-    from pathlib import Path
-
-    from cease_runtime.codec import decode
-    from cease_runtime.deploy import load_deploy
-    from cease_runtime.launcher import Launcher
-
-    deploy = load_deploy(Path(__file__).resolve().parents[2] / "deploy" / "bench.toml")
-    latencies: list[float] = []
-    counts: Counter[str] = Counter()
-    measuring = threading.Event()
-    stop = threading.Event()
-
-    def on_sample(sample) -> None:
-        if not measuring.is_set():
-            return
-        key = str(sample.key_expr).split("/", 2)[2]
-        counts[key] += 1
-        if "/vision_trajectory/" in key:
-            env = decode(sample.payload.to_bytes())
-            if env.body["frame_stamp_ns"] >= 0:
-                latencies.append((env.stamp_ns - env.body["frame_stamp_ns"]) * 1e-6)
-
-    with Launcher(deploy, deploy.host(None), []) as launcher:
-        if not launcher.wait_alive(stop):
-            raise ValueError("bench pipeline: not every service came up")
-        sub = launcher.session.declare_subscriber(f"cease/{deploy.cell}/**", on_sample)
-        end = time.time() + 3.0 + args.duration
-        while time.time() < end:
-            launcher.announce_start()
-            if not measuring.is_set() and time.time() > end - args.duration:
-                measuring.set()
-            time.sleep(0.2)
-        measuring.clear()
-        sub.undeclare()
-    lat = np.array(latencies) if latencies else np.array([np.nan])
-    frames = sum(v for k, v in counts.items() if "/frame/" in k)
-    rates = {k: round(v / args.duration, 1) for k, v in sorted(counts.items())}
-    result = {
-        "p50_ms": round(float(np.percentile(lat, 50)), 2),
-        "p99_ms": round(float(np.percentile(lat, 99)), 2),
-        "frames": int(frames),
-        "commands": len(latencies),
-        "rates_hz": rates,
-    }
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(
-            f"frame → servo command: p50 {result['p50_ms']:.1f} ms, p99 {result['p99_ms']:.1f} ms "
-            f"over {len(latencies)} commands; {frames} frames in {args.duration:g} s"
-        )
-        for k, v in rates.items():
-            print(f"  {k:45s} {v:7.1f} /s")
     return 0
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, Protocol
 
-from .codec import DecodeError, Envelope, decode, encode
+from .codec import DecodeError, Envelope, arrays_to_numpy, decode, encode
 from .schemas import SchemaError, SchemaRegistry, default_registry
 
 log = logging.getLogger("cease.runtime")
@@ -72,6 +72,8 @@ class Transport(Protocol):
 
     def every(self, period_s: float, callback: Callable[[], None]) -> None: ...
 
+    def after(self, delay_s: float, callback: Callable[[], None]) -> None: ...
+
     def declare_alive(self, service: str, instance: str) -> None: ...
 
     def watch_alive(self, pattern: str, on_change: Callable[[str, bool], None]) -> None: ...
@@ -85,24 +87,29 @@ class NodeStatus:
     published: int = 0
     rejected: Counter[str] = field(default_factory=Counter)
     handler_s: float = 0.0
+    by_key: Counter[str] = field(default_factory=Counter)  # received per concrete key (dropped = sent − received)
 
     def as_dict(self) -> dict[str, Any]:
         """A snapshot; safe to take from another thread (a status query) while the service counts."""
-        for _ in range(5):
-            try:
-                rejected = dict(self.rejected)
-                break
-            except RuntimeError:  # a new reason was added while copying
-                continue
-        else:
-            rejected = {}
+        rejected, by_key = _copy(self.rejected), _copy(self.by_key)
         return {
             "received": self.received,
+            "received_by_key": by_key,
             "published": self.published,
             "rejected": rejected,
             "rejected_total": sum(rejected.values()),
             "handler_ms": round(self.handler_s * 1e3, 3),
         }
+
+
+def _copy(counter: Counter[str]) -> dict[str, int]:
+    """A copy of a counter another thread may be adding keys to (retried; empty if it never settles)."""
+    for _ in range(5):
+        try:
+            return dict(counter)
+        except RuntimeError:  # a new key was added while copying
+            continue
+    return {}
 
 
 class Node:
@@ -167,14 +174,19 @@ class Node:
         """Call ``handler`` with each valid message on ``cease/<cell>/<service>/<instance>/<topic>`` (wildcards ok);
         invalid ones are counted by reason and logged with the key, never passed on."""
         pattern = key(self.cell, service, instance, topic)
+        checked = getattr(self.transport, "checked", None)  # in-process: the publisher's check stands
 
         def deliver(concrete: str, payload: bytes) -> None:
             self.status.received += 1
+            self.status.by_key[concrete] += 1
             try:
                 env = decode(payload)
                 if env.schema != schema:
                     raise SchemaError("envelope.schema", f"expected {schema!r}, got {env.schema!r}")
-                body = self.registry.check(schema, env.body)
+                if checked is not None and checked(payload, schema):
+                    body = arrays_to_numpy(env.body)
+                else:
+                    body = self.registry.check(schema, env.body)
             except (DecodeError, SchemaError) as exc:
                 self.reject(concrete, str(exc))
                 return
@@ -191,6 +203,10 @@ class Node:
 
     def timer(self, period_s: float, callback: Callable[[], None]) -> None:
         self.transport.every(period_s, lambda: self.run(callback, None, f"timer {period_s:g}s"))
+
+    def after(self, delay_s: float, callback: Callable[[], None]) -> None:
+        """Call ``callback`` once, ``delay_s`` from now, on the service's thread."""
+        self.transport.after(delay_s, lambda: self.run(callback, None, f"after {delay_s:g}s"))
 
     def run(self, handler: Callable[..., None], msg: Message | None, what: str) -> None:
         """Run one handler. A ValueError (bad content the schema cannot see) is a rejection, not a crash; any other

@@ -1,7 +1,8 @@
 """The in-process, lockstep transport: a discrete-event loop on a simulated clock, deterministic for a seed.
 
 Every service of a run lives in one process; a put is delivered to each matching listener at the same simulated
-instant, after every event already due (FIFO among equal times), through the real codec and schema check.
+instant, after every event already due (FIFO among equal times), through the real codec. The publishing Node checked
+the very bytes against their schema; receivers ask :meth:`LockstepTransport.checked` and skip checking them again.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ class LockstepTransport:
         self.puts = 0
         self._raw_listeners: list[tuple[str, Callable[[str, bytes, bytes | None], None]]] = []
         self.tokens: set[str] = set()
+        self._checked: dict[int, list] = {}  # id(payload) → [payload, schema, deliveries left]
 
     def now_ns(self) -> int:
         return self._now
@@ -40,8 +42,25 @@ class LockstepTransport:
         if listeners is None:
             listeners = [d for pattern, d in self._listeners if key_matches(pattern, key)]
             self._match_cache[key] = listeners
+        if schema and listeners:
+            self._checked[id(payload)] = [payload, schema, len(listeners)]
         for deliver in listeners:
-            self.at(self._now, lambda d=deliver: d(key, payload))
+            self.at(self._now, lambda d=deliver: self._deliver(d, key, payload))
+
+    def _deliver(self, deliver: Callable[[str, bytes], None], key: str, payload: bytes) -> None:
+        try:
+            deliver(key, payload)
+        finally:
+            entry = self._checked.get(id(payload))
+            if entry is not None and entry[0] is payload:
+                entry[2] -= 1
+                if not entry[2]:
+                    del self._checked[id(payload)]
+
+    def checked(self, payload: bytes, schema: str) -> bool:
+        """Whether the publisher checked exactly these bytes against ``schema`` (they are still being delivered)."""
+        entry = self._checked.get(id(payload))
+        return entry is not None and entry[0] is payload and entry[1] == schema
 
     def listen(self, pattern: str, deliver: Callable[[str, bytes], None], qos: QoS) -> None:
         self._listeners.append((pattern, deliver))
@@ -58,6 +77,10 @@ class LockstepTransport:
             self.at(start + round((k + 1) * period_s * 1e9), lambda: tick(k + 1))
 
         self.at(start, lambda: tick(0))
+
+    def after(self, delay_s: float, callback: Callable[[], None]) -> None:
+        """Call ``callback`` once, ``delay_s`` from now (after the events already due then)."""
+        self.at(self._now + round(max(delay_s, 0.0) * 1e9), callback)
 
     def declare_alive(self, service: str, instance: str) -> None:
         self._set_alive(f"{service}/{instance}", True)

@@ -66,7 +66,7 @@ class ZenohTransport:
         self._wake = threading.Event()
         self._commands: deque[tuple[Callable[[str, bytes], None], str, bytes]] = deque()
         self._latest: OrderedDict[tuple[int, str], tuple[Callable[[str, bytes], None], str, bytes]] = OrderedDict()
-        self._timers: list[tuple[int, int, float, Callable[[], None]]] = []
+        self._timers: list[tuple[int, int, float | None, Callable[[], None]]] = []  # period None: once
         self._order = count()
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._entities: list[Any] = []
@@ -102,6 +102,10 @@ class ZenohTransport:
         if not period_s > 0:
             raise ValueError(f"timer period: must be > 0, got {period_s}")
         heapq.heappush(self._timers, (time.monotonic_ns(), next(self._order), period_s, callback))
+
+    def after(self, delay_s: float, callback: Callable[[], None]) -> None:
+        due = time.monotonic_ns() + round(max(delay_s, 0.0) * 1e9)
+        heapq.heappush(self._timers, (due, next(self._order), None, callback))
 
     def declare_alive(self, service: str, instance: str) -> None:
         token = f"cease/{self.cell}/@alive/{service}/{instance}"
@@ -205,8 +209,9 @@ class ZenohTransport:
             now = time.monotonic_ns()
             while self._timers and self._timers[0][0] <= now:
                 due, order, period, callback = heapq.heappop(self._timers)
-                nxt = due + round(period * 1e9)
-                heapq.heappush(self._timers, (max(nxt, now), order, period, callback))
+                if period is not None:
+                    nxt = due + round(period * 1e9)
+                    heapq.heappush(self._timers, (max(nxt, now), order, period, callback))
                 callback()
             event = self._next_event()
             if event is not None:

@@ -1,5 +1,9 @@
 """Scheduler: runs the chosen camera policy (``cease``, ``tcp``, ``fixed``) on the tracker's state and the arm's
-plan, and publishes a vision-state trajectory per rig."""
+plan, and publishes a vision-state trajectory per rig.
+
+Event-driven (issue 16): it plans as soon as new SCEs arrive, at most ``rate_hz`` times a second (the first SCEs at
+least 0.75 of a period after the last plan; on Zenoh a backlog keeps only the newest SCEs), and a ``rate_hz``
+heartbeat plans when no SCEs came for 1.5 periods (the arm's plan still moves the TCP policy's target)."""
 
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from cease_runtime.bus import Message, Node, QoS
 class SchedulerParams:
     rigs: tuple[str, ...]
     policy: str = "cease"
-    rate_hz: float = 10.0
+    rate_hz: float = 10.0  # most plans per second
     fixed_point: np.ndarray | None = None
 
 
@@ -32,11 +36,12 @@ class Scheduler:
         self.angles: dict[str, np.ndarray] = {}
         self.plan: tuple[int, float, np.ndarray] | None = None
         self.frame_stamp_ns = -1
+        self.planned = -np.inf  # s: when the last plan went out
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
         node.subscribe("servo_driver", "*", "head_angles", "cease/head_angles/v1", self.on_angles)
-        node.timer(1.0 / params.rate_hz, self.tick)
+        node.timer(1.0 / params.rate_hz, self.heartbeat)
 
     def _rig(self, name: str) -> int:
         if name not in self.p.rigs:
@@ -48,6 +53,12 @@ class Scheduler:
         k = len(b["ids"])
         self.sces = SCEs(b["x"], b["o"], b["v"], b["w"], b["cov"], b["u"], b["radius"], np.zeros(k, bool))
         self.frame_stamp_ns = b["frame_stamp_ns"]
+        if self.node.now() - self.planned >= 0.75 / self.p.rate_hz:
+            self.tick()
+
+    def heartbeat(self) -> None:
+        if self.node.now() - self.planned >= 1.5 / self.p.rate_hz:
+            self.tick()
 
     def on_region(self, msg: Message) -> None:
         r = self._rig(msg.body["rig"])
@@ -75,6 +86,7 @@ class Scheduler:
         if self.plan is None or len(self.angles) < len(self.p.rigs) or len(self.regions) < len(self.p.rigs):
             return
         now = self.node.now_ns()
+        self.planned = now * 1e-9
         q = self.horizon_configurations(now)
         inp = PlanningInput(
             vision_states=np.stack([self.angles[r] for r in self.p.rigs]),

@@ -1,4 +1,5 @@
-"""Servo driver (one per rig): follows the scheduler's vision-state trajectory and publishes the head's angles."""
+"""Servo driver (one per rig): follows the scheduler's vision-state trajectory and publishes the head's angles.
+A new trajectory's goal is commanded on arrival; a ``rate_hz`` cycle then follows it."""
 
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ class ServoDriver:
         if np.any(states < lo - 1e-9) or np.any(states > hi + 1e-9):
             raise ValueError(f"states: outside the head's range [{lo.tolist()}, {hi.tolist()}] rad; refused")
         self.trajectory = (b["t0_ns"], b["dt"], states)
+        self.head.command(np.clip(self.goal(), lo, hi))  # at once (the serial head writes it in its next cycle)
 
     def goal(self) -> np.ndarray | None:
         if self.trajectory is None:

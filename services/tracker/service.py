@@ -1,5 +1,9 @@
 """Tracker: fuses every rig's part measurements into SCEs, keeps each rig's safe region, publishes both with
-certainty and the CPE against the arm's plan."""
+certainty and the CPE against the arm's plan.
+
+Event-driven (issue 16): the SCEs go out as soon as every rig's observations of a frame time are in, or
+``coalesce_s`` after the first of them when a rig is late; a ``publish_hz`` heartbeat publishes them when no
+observations come (and the safe regions, which evolve on their own timer)."""
 
 from __future__ import annotations
 
@@ -33,8 +37,9 @@ class TrackerParams:
     margin: float = 0.05
     observed_within: float = 0.1
     max_position_var: float = 25.0
-    publish_hz: float = 10.0
+    publish_hz: float = 10.0  # heartbeat: SCEs at least this often, and the safe regions
     safe_region_hz: float = 15.0
+    coalesce_s: float = 0.010  # how long the other rigs' observations of a frame time are awaited
 
 
 class Tracker:
@@ -53,11 +58,14 @@ class Tracker:
         self.sr_stamp = 0.0
         self.plan: tuple[int, float, np.ndarray] | None = None
         self.frame_stamp_ns = -1  # the newest frame any fused observation came from (latency tracing)
+        self.pending: set[str] = set()  # rigs whose observations came since the SCEs were last published
+        self.window = 0  # counts publications: a coalescing timeout of an earlier window does nothing
+        self.sces_stamp = -np.inf
         node.subscribe("perception", "*", "observations", "cease/observations/v1", self.on_observations)
         node.subscribe("perception", "*", "visibility", "cease/visibility/v1", self.on_visibility)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
         node.timer(1.0 / params.safe_region_hz, self.evolve_safe_regions)
-        node.timer(1.0 / params.publish_hz, self.publish)
+        node.timer(1.0 / params.publish_hz, self.heartbeat)
 
     def _rig(self, name: str) -> str:
         if name not in self.grids:
@@ -95,6 +103,21 @@ class Tracker:
                 continue
             mean, cov = kf_update(mean, cov, z, r)
             self.tracks[pid] = TrackState(mean, cov, t, t)
+        self.coalesce(b["rig"])
+
+    def coalesce(self, rig: str) -> None:
+        """Publish once every rig has reported since the last SCEs, or ``coalesce_s`` after the first one did."""
+        self.pending.add(rig)
+        if len(self.pending) == len(self.p.rigs):
+            self.publish_sces()
+        elif len(self.pending) == 1:
+            window = self.window
+            self.node.after(self.p.coalesce_s, lambda: window == self.window and self.publish_sces())
+
+    def heartbeat(self) -> None:
+        self.publish_safe_regions()
+        if self.node.now() - self.sces_stamp >= 0.5 / self.p.publish_hz:  # none for 1.5 periods at most
+            self.publish_sces()
 
     def observe_limb(self, pid: int, d: np.ndarray, var: float, t: float) -> None:
         limb = self.limbs.get(pid)
@@ -136,8 +159,7 @@ class Tracker:
             out.append(TrackState(mean, cov, now, tr.last_seen))
         return ids, out
 
-    def publish(self) -> None:
-        now = self.node.now()
+    def publish_safe_regions(self) -> None:
         for rig, up in self.update.items():
             self.node.publish(
                 f"safe_region/{rig}",
@@ -149,6 +171,12 @@ class Tracker:
                     "source": up.source.astype(np.int32),
                 },
             )
+
+    def publish_sces(self) -> None:
+        now = self.node.now()
+        self.pending.clear()
+        self.window += 1
+        self.sces_stamp = now
         ids, tracks = self.predicted(now)
         radius = np.array([self.p.part_radius[i] for i in ids])
         down = np.array([0.0, 0.0, -1.0])
