@@ -111,3 +111,28 @@ def test_coverage_metric_counts_frames_any_camera_saw_each_part():
     cov = metric.coverage()
     assert metric.frames == 2
     assert cov == {"Body": 1.0, "RA": 0.5, "RH": 0.0, "LA": 0.0, "LH": 0.5, "Avg": 0.4}
+
+
+def test_services_on_zenoh_beat_and_the_watchdog_watches_every_beat():
+    from dataclasses import replace
+
+    from cease_cell.builders import arm_driver_params, watched
+    from cease_sim.cell import Cell
+    from cease_sim.scenario import load_scenario
+    from services.arm_driver.watchdog import Watchdog
+
+    assembly = replace(Cell(load_scenario("handover"), planner=True).assembly, heartbeat_hz=50.0)
+    params = arm_driver_params(assembly, "main")
+    w = watched(assembly, params)
+    beats = {f"{s.service}/{s.instance}" for s in w.streams if s.topic == "heartbeat"}
+    assert beats == set(w.required) and "tracker/main" in beats  # every service the arm depends on
+    bus, seen = LockstepTransport(), []
+    Node(bus, "t", "arm_driver", "main").subscribe("tracker", "main", "heartbeat", "cease/heartbeat/v1", seen.append)
+    Node(bus, "t", "tracker", "main").heartbeat(50.0)
+    bus.run_until(1.0)
+    assert len(seen) == 50
+    dog, age = Watchdog(params.watchdog, w), params.watchdog.ages.heartbeat
+    last = seen[-1].stamp_ns * 1e-9  # the last beat (0.98 s); then the service's thread hangs
+    dog.seen("tracker/main/heartbeat", last)
+    assert not any("tracker/main/heartbeat" in f for f in dog.faults(last + age - 1e-3))
+    assert any("tracker/main/heartbeat" in f for f in dog.faults(last + age + 1e-3))

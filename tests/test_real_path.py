@@ -86,9 +86,10 @@ def test_a_photographed_person_is_observed_tracked_and_the_arm_stops_when_the_ca
         driver = run.services["arm_driver/main"]
         assert "watchdog" not in driver.stopped_by  # every input fresh: released (the arm may move)
         assert [m.body["state"] for m in run.stops][-1] == "resume"
-        run.bus.run_until(2.6)  # the recording ended at 1.6 s: no frames, no observations
+        run.bus.run_until(2.0)  # the recording ended at 1.6 s: no frames, no observations (it reopens ≥ 2.1 s)
         assert "watchdog" in driver.stopped_by
         assert any("perception/left/observations" in m.body["reason"] for m in run.stops)
+        run.bus.run_until(2.6)
         cam = run.services["camera/left"]
         assert cam.errors >= 1 and cam.opens >= 2  # it ended (an unplugged camera), and was opened again
         assert run.services["camera/left"].node.status_dict()["camera"]["opens"] == cam.opens  # in @status

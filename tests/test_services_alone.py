@@ -162,11 +162,11 @@ def test_the_scheduler_plans_on_new_sces_at_most_at_its_rate(cell):
     b.feed(0.01, "arm_driver", "main", "arm_plan", "cease/arm_plan/v1", {"t0_ns": 0, "dt": 0.1, "q": Q[None]})
     for k in range(12):  # SCEs at 30 Hz from 0.02 s to 0.387 s
         b.feed(0.02 + k / 30, "tracker", "main", "sces", "cease/sces/v1", empty)
-    out = b.published("vision_trajectory/left", "cease/vision_trajectory/v1", 0.75)
+    out = b.published("vision_trajectory/left", "cease/vision_trajectory/v1", 0.76)
     planned = [round(m.body["t0_ns"] * 1e-6, 1) for m in out]
-    # on the first SCEs, then every third (≥ 75 ms after the last plan); after they stop, the 10 Hz heartbeat
-    # plans when 150 ms have passed (a degraded 5 Hz: the watchdog stops the arm on SCEs that old)
-    assert planned == [20.0, 120.0, 220.0, 320.0, 500.0, 700.0]
+    # on the first SCEs, then every third (≥ 75 ms after the last plan); after they stop, the heartbeat (every
+    # 50 ms) plans when 110 ms have passed
+    assert planned == [20.0, 120.0, 220.0, 320.0, 450.0, 600.0, 750.0]
 
 
 def test_the_servo_driver_commands_a_new_trajectory_on_arrival(cell):

@@ -45,6 +45,7 @@ class Assembly:
     seed: int = 0
     out: Path = Path("out")
     planning_thread: bool = False
+    heartbeat_hz: float = 0.0  # every service's ``@heartbeat`` rate, watched by the arm's watchdog (0: none)
     options: dict[str, Any] = field(default_factory=dict)  # simulation services' extras (recording path, viewer)
 
     @cached_property

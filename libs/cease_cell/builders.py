@@ -40,6 +40,10 @@ def watched(a: Assembly, params: ArmDriverParams) -> Watched | None:
         ]
     if a.planner:
         streams.append(Stream("arm_planner", "main", "status", "cease/planner_status/v1", ages.planner_status))
+    if a.heartbeat_hz:  # a hung service: its thread stops turning long before a 10 Hz stream looks old
+        for name in a.required():
+            service, inst = name.split("/")
+            streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", ages.heartbeat))
     return Watched(tuple(streams), a.required())
 
 

@@ -12,6 +12,7 @@ from cease_model.policies import POLICY_NAMES
 from cease_runtime.resources import data_dir
 
 DEPLOY_DIR = data_dir("deploy")
+HEARTBEAT_HZ = 50.0  # every service on Zenoh; the arm's watchdog stops on a heartbeat ≥ 4 periods old
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,6 +86,7 @@ def _assembly(args: argparse.Namespace, **options):
         seed=deploy.seed,
         out=args.out or deploy.out,
         planning_thread=True,
+        heartbeat_hz=HEARTBEAT_HZ,
         options=options,
     )
     return deploy, host, assembly
@@ -103,6 +105,7 @@ def _serve(args: argparse.Namespace, name: str, instance: str, t0_ns: int | None
         install_signal_handlers(transport.stopping)
         node = Node(transport, deploy.cell, name, instance, alive=False)
         service = assembly.build(name, instance, node)
+        node.heartbeat(assembly.heartbeat_hz)
         node.declare_alive()  # built (grids, models, devices): ready
         if t0_ns is None and not transport.wait_for_start():
             return 0 if transport.stopping.is_set() else _no_start(deploy.cell)

@@ -167,5 +167,5 @@ def run_failsafe(args: argparse.Namespace) -> int:
         worst = max(max(v.values()) for v in result.values())
         for s, v in result.items():
             print(f"{s:18s} kill {v['kill_ms']:6.1f} ms   hang {v['hang_ms']:6.1f} ms")
-        print(f"worst: {worst:.1f} ms (target ≤ 200 ms)")
+        print(f"worst: {worst:.1f} ms (target ≤ 100 ms)")
     return 0

@@ -204,6 +204,12 @@ class Node:
     def timer(self, period_s: float, callback: Callable[[], None]) -> None:
         self.transport.every(period_s, lambda: self.run(callback, None, f"timer {period_s:g}s"))
 
+    def heartbeat(self, rate_hz: float) -> None:
+        """Publish ``heartbeat`` at ``rate_hz`` from the service's thread: it stops when a handler hangs (a watchdog
+        tells a hung service within a few periods, long before its liveliness lease runs out)."""
+        body = {"period_s": 1.0 / rate_hz}
+        self.timer(1.0 / rate_hz, lambda: self.publish("heartbeat", "cease/heartbeat/v1", body))
+
     def after(self, delay_s: float, callback: Callable[[], None]) -> None:
         """Call ``callback`` once, ``delay_s`` from now, on the service's thread."""
         self.transport.after(delay_s, lambda: self.run(callback, None, f"after {delay_s:g}s"))

@@ -30,13 +30,15 @@ class Stream:
 class StreamAges:
     """The largest ages (s) of the watched streams: a 10 Hz stream may miss one period and a half, a 30 Hz one four
     frames (perception drops frames on a busy machine), the 50 Hz head angles five; each below the 200 ms a stop must
-    take at most."""
+    take at most. A service's 50 Hz heartbeat (on Zenoh) four periods: a hang is a stop within 80 ms + one control
+    period of the driver."""
 
     sces: float = 0.18
     vision_trajectory: float = 0.18
     planner_status: float = 0.18
     observations: float = 0.15
     head_angles: float = 0.1
+    heartbeat: float = 0.08
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,9 @@
 plan, and publishes a vision-state trajectory per rig.
 
 Event-driven (issue 16): it plans as soon as new SCEs arrive, at most ``rate_hz`` times a second (the first SCEs at
-least 0.75 of a period after the last plan; on Zenoh a backlog keeps only the newest SCEs), and a ``rate_hz``
-heartbeat plans when no SCEs came for 1.5 periods (the arm's plan still moves the TCP policy's target)."""
+least 0.75 of a period after the last plan; on Zenoh a backlog keeps only the newest SCEs), and a heartbeat every
+half period plans when there was no plan for 1.1 periods (the tracker late: the commands keep coming every 160 ms
+at most, inside the watchdog's 180 ms, and the arm's plan still moves the TCP policy's target)."""
 
 from __future__ import annotations
 
@@ -41,7 +42,7 @@ class Scheduler:
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
         node.subscribe("servo_driver", "*", "head_angles", "cease/head_angles/v1", self.on_angles)
-        node.timer(1.0 / params.rate_hz, self.heartbeat)
+        node.timer(0.5 / params.rate_hz, self.heartbeat)
 
     def _rig(self, name: str) -> int:
         if name not in self.p.rigs:
@@ -57,7 +58,7 @@ class Scheduler:
             self.tick()
 
     def heartbeat(self) -> None:
-        if self.node.now() - self.planned >= 1.5 / self.p.rate_hz:
+        if self.node.now() - self.planned >= 1.1 / self.p.rate_hz:
             self.tick()
 
     def on_region(self, msg: Message) -> None:
