@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import settings
@@ -13,6 +15,12 @@ from cease_model.coos import Coos
 # Deterministic property tests: the same examples on every run and machine.
 settings.register_profile("deterministic", derandomize=True, deadline=None)
 settings.load_profile("deterministic")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def grid_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The grid cache in the session's temporary folder (services started by tests inherit it), not the user's."""
+    os.environ["CEASE_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -16,6 +16,7 @@ from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.coos import Coos
 from cease_model.policies import working_volume_centre
 from cease_model.safe_region import SafeRegionGrid
+from cease_runtime import grid_cache
 from cease_runtime.bus import Node
 
 from . import params, registry
@@ -60,6 +61,7 @@ class Assembly:
 
     @cached_property
     def grids(self) -> dict[str, SafeRegionGrid]:
+        grid_cache.install()  # the grids' neighbourhoods from the on-disk cache (built once per machine)
         return {r.name: SafeRegionGrid(r.geometry) for r in self.cell.rigs}
 
     @cached_property

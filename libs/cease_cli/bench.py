@@ -8,10 +8,7 @@ import time
 
 import numpy as np
 
-from cease_model.bench_scene import coos_bench_input
-from cease_model.cell import default_coos
-
-from . import arm_bench, failsafe, perception_bench, pipeline_bench, ros2_bench
+from . import arm_bench, failsafe, perception_bench, pipeline_bench, ros2_bench, sim_bench
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     arm_bench.register(kinds)
     ros2_bench.register(kinds)
     perception_bench.register(kinds)
+    sim_bench.register(kinds)
 
 
 def run_coos(args: argparse.Namespace) -> int:
@@ -44,6 +42,9 @@ def run_coos(args: argparse.Namespace) -> int:
     import importlib.util
     import sys
     from pathlib import Path
+
+    from cease_model.bench_scene import coos_bench_input
+    from cease_model.cell import default_coos
 
     if args.cycles < 1 or args.warmup < 0:
         raise ValueError(f"--cycles/--warmup: need ≥ 1 and ≥ 0, got {args.cycles}, {args.warmup}")

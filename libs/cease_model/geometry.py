@@ -7,25 +7,30 @@ import numpy as np
 _EPS = 1e-12
 
 
+def _rotation(angle: np.ndarray, axis: int) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` about coordinate ``axis`` (filled in place: no stacking of nine arrays)."""
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros((*np.shape(c), 3, 3), np.asarray(c).dtype)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    out[..., axis, axis] = 1.0
+    out[..., i, i], out[..., j, j] = c, c
+    out[..., i, j], out[..., j, i] = -s, s
+    return out
+
+
 def rot_z(angle: np.ndarray) -> np.ndarray:
     """Rotation matrices about z, shape ``(..., 3, 3)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return _rotation(angle, 2)
 
 
 def rot_x(angle: np.ndarray) -> np.ndarray:
     """Rotation matrices about x, shape ``(..., 3, 3)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+    return _rotation(angle, 0)
 
 
 def rot_y(angle: np.ndarray) -> np.ndarray:
     """Rotation matrices about y, shape ``(..., 3, 3)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+    return _rotation(angle, 1)
 
 
 def rodrigues_rotate(o: np.ndarray, omega: np.ndarray, t: float) -> np.ndarray:

@@ -109,3 +109,33 @@ def broad_phase(caps, spheres, points, reach, lo, block, dims, starts, boxes, bo
                 out[k] |= 2
                 break
     return out
+
+
+@numba.njit(cache=True)
+def _unit3(v):  # pragma: no cover - compiled
+    n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    out = np.zeros(3)
+    if n > 1e-12:
+        for i in range(3):
+            out[i] = v[i] / max(n, 1e-12)
+    return out
+
+
+@numba.njit(cache=True)
+def _cross3(a, b):  # pragma: no cover - compiled
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+# compiled when imported (or loaded from the cache), not at its first call: that comes inside a time-limited plan
+@numba.njit("Tuple((float64[:, ::1], float64[::1]))(float64[::1])", cache=True)
+def capsule_frame(cap):  # pragma: no cover - compiled
+    """Rotation whose z axis runs from a capsule's end ``a`` to ``b`` (x from the world x, or y when z is near x),
+    and its centre: the pose of FCL's capsule, which lies along its z axis."""
+    z = _unit3(cap[3:6] - cap[0:3])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = _unit3(_cross3(helper, z))
+    y = _cross3(z, x)
+    rot = np.empty((3, 3))
+    for i in range(3):
+        rot[i, 0], rot[i, 1], rot[i, 2] = x[i], y[i], z[i]
+    return rot, 0.5 * (cap[0:3] + cap[3:6])

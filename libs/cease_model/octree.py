@@ -255,6 +255,14 @@ class OccupancyMap:
         idx, occ = self.known()
         return self.lo + (idx[occ] + 0.5) * self.p.octomap_resolution
 
+    def collision_map(self) -> tuple[bytes, np.ndarray]:
+        """``octomap_binary(free=False)``'s data and :meth:`occupied_centres`, from one pass over the grid."""
+        idx, occ = self.known()
+        idx = idx[occ]
+        codes = morton_keys(idx + self.index0 + KEY_OFFSET)
+        data, _ = octomap_binary_data(codes, np.full(len(idx), OCCUPIED))
+        return data, self.lo + (idx + 0.5) * self.p.octomap_resolution
+
     def octomap_binary(self, free: bool = True) -> tuple[bytes, int]:
         """The known cells (``free=False``: the occupied ones only, all a collision check needs) as octomap binary
         tree data (no header) and the tree's node count."""

@@ -16,8 +16,8 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .arm import ArmModel
-from .geometry import capsule_clearance, unit
-from .link_kernels import PointIndex, broad_phase
+from .geometry import capsule_clearance
+from .link_kernels import PointIndex, broad_phase, capsule_frame
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -39,14 +39,6 @@ class PlannerParams:
     rrt_range: float = 0.6  # rad
     resolution: float = 0.04  # rad between checked configurations along a motion
     joint_range: float = 3.14  # planning bounds: the joint limits, and at most this far from the start (rad)
-
-
-def _frame_along(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotations ``(N, 3, 3)`` whose z axis points from ``a`` to ``b``."""
-    z = unit(b - a)
-    helper = np.where(np.abs(z[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    x = unit(np.cross(helper, z))
-    return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
 class CollisionScene:
@@ -113,7 +105,7 @@ class CollisionScene:
 
     def _fcl_hit(self, k: int, cap: np.ndarray, others: list[fcl.CollisionObject]) -> bool:
         obj = self._objects[k]
-        obj.setTransform(fcl.Transform(_frame_along(cap[None, :3], cap[None, 3:6])[0], 0.5 * (cap[:3] + cap[3:6])))
+        obj.setTransform(fcl.Transform(*capsule_frame(cap)))
         return any(fcl.collide(obj, other, self._request, fcl.CollisionResult()) for other in others)
 
     def collides_one(self, q: np.ndarray) -> bool:
@@ -126,9 +118,10 @@ class CollisionScene:
         )
         if flags[0] < 0:
             return True
-        for k in np.flatnonzero(flags):
-            others = ([self._octree] if flags[k] & 1 else []) + (self._box_objects if flags[k] & 2 else [])
-            if self._fcl_hit(k, caps[k], others):
+        for k, flag in enumerate(flags.tolist()):
+            if flag and self._fcl_hit(
+                k, caps[k], ([self._octree] if flag & 1 else []) + (self._box_objects if flag & 2 else [])
+            ):
                 return True
         return False
 

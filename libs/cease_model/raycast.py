@@ -14,30 +14,39 @@ from .camera import PinholeCamera
 
 
 @numba.njit(cache=True, fastmath=False)
-def _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r):
-    best = np.inf
+def _capsule_consts(ox, oy, oz, ax, ay, az, bx, by, bz, r):
+    """What a capsule's ray test needs that does not depend on the ray (computed once per capsule and frame)."""
     bax, bay, baz = bx - ax, by - ay, bz - az
     oax, oay, oaz = ox - ax, oy - ay, oz - az
+    obx, oby, obz = ox - bx, oy - by, oz - bz
     baba = bax * bax + bay * bay + baz * baz
-    bard = bax * dx + bay * dy + baz * dz
     baoa = bax * oax + bay * oay + baz * oaz
-    rdoa = dx * oax + dy * oay + dz * oaz
     oaoa = oax * oax + oay * oay + oaz * oaz
+    k0 = baba * oaoa - baoa * baoa - r * r * baba
+    ca = oax * oax + oay * oay + oaz * oaz - r * r
+    cb = obx * obx + oby * oby + obz * obz - r * r
+    return np.array([bax, bay, baz, oax, oay, oaz, obx, oby, obz, baba, baoa, k0, ca, cb])
+
+
+@numba.njit(cache=True, fastmath=False)
+def _capsule_t(dx, dy, dz, k):
+    """Distance along the unit ray ``d`` from the camera to a capsule (``k``: :func:`_capsule_consts`), inf: none."""
+    best = np.inf
+    bard = k[0] * dx + k[1] * dy + k[2] * dz
+    rdoa = dx * k[3] + dy * k[4] + dz * k[5]
+    baba, baoa = k[9], k[10]
     k2 = baba - bard * bard
     if k2 > 1e-12:
         k1 = baba * rdoa - baoa * bard
-        k0 = baba * oaoa - baoa * baoa - r * r * baba
-        h = k1 * k1 - k2 * k0
+        h = k1 * k1 - k2 * k[11]
         if h >= 0.0:
             t = (-k1 - np.sqrt(h)) / k2
             y = baoa + t * bard
             if 0.0 < y < baba and t >= 0.0:
                 best = t
-    for cx, cy, cz in ((ax, ay, az), (bx, by, bz)):
-        ocx, ocy, ocz = ox - cx, oy - cy, oz - cz
-        b = ocx * dx + ocy * dy + ocz * dz
-        c = ocx * ocx + ocy * ocy + ocz * ocz - r * r
-        h = b * b - c
+    for e in range(2):  # the end spheres (centre a, then b)
+        b = k[3 + 3 * e] * dx + k[4 + 3 * e] * dy + k[5 + 3 * e] * dz
+        h = b * b - k[12 + e]
         if h >= 0.0:
             t = -b - np.sqrt(h)
             if 0.0 <= t < best:
@@ -46,17 +55,19 @@ def _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r):
 
 
 @numba.njit(cache=True)
-def _box_t(ox, oy, oz, dx, dy, dz, lo, hi):
+def _box_t(ox, oy, oz, dx, dy, dz, box):
+    """Slab test: distance along the ray to an axis-aligned box ``(min_xyz, max_xyz)`` (0 inside), inf: none."""
     tmin, tmax = 0.0, np.inf
-    o = (ox, oy, oz)
-    d = (dx, dy, dz)
     for k in range(3):
-        if abs(d[k]) < 1e-12:
-            if o[k] < lo[k] or o[k] > hi[k]:
+        o = ox if k == 0 else (oy if k == 1 else oz)
+        d = dx if k == 0 else (dy if k == 1 else dz)
+        lo, hi = box[k], box[3 + k]
+        if abs(d) < 1e-12:
+            if o < lo or o > hi:
                 return np.inf
         else:
-            t1 = (lo[k] - o[k]) / d[k]
-            t2 = (hi[k] - o[k]) / d[k]
+            t1 = (lo - o) / d
+            t2 = (hi - o) / d
             if t1 > t2:
                 t1, t2 = t2, t1
             tmin = max(tmin, t1)
@@ -116,6 +127,27 @@ def _pixel_box(ax, ay, az, bx, by, bz, r, rot, fx, fy, cx, cy, w, h):
 
 
 @numba.njit(cache=True)
+def _box_pixels(box, origin, rot, fx, fy, cx, cy, w, h):
+    """Pixel rectangle (j0, j1, i0, i1) containing a box's image: its corners' (all in front of the camera; else the
+    whole image). The image of a convex body in front of the camera is the hull of its corners' images."""
+    umin, umax, vmin, vmax = np.inf, -np.inf, np.inf, -np.inf
+    for c in range(8):
+        p0 = (box[3] if c & 1 else box[0]) - origin[0]
+        p1 = (box[4] if c & 2 else box[1]) - origin[1]
+        p2 = (box[5] if c & 4 else box[2]) - origin[2]
+        x = rot[0, 0] * p0 + rot[1, 0] * p1 + rot[2, 0] * p2
+        if x <= _NEAR_CLIP:
+            return 0, w - 1, 0, h - 1
+        y = rot[0, 1] * p0 + rot[1, 1] * p1 + rot[2, 1] * p2
+        z = rot[0, 2] * p0 + rot[1, 2] * p1 + rot[2, 2] * p2
+        u, v = cx - fx * y / x, cy - fy * z / x
+        umin, umax, vmin, vmax = min(umin, u), max(umax, u), min(vmin, v), max(vmax, v)
+    j0, j1 = max(0, int(np.floor(umin - 1))), min(w - 1, int(np.ceil(umax + 1)))
+    i0, i1 = max(0, int(np.floor(vmin - 1))), min(h - 1, int(np.ceil(vmax + 1)))
+    return j0, j1, i0, i1
+
+
+@numba.njit(cache=True)
 def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
     h, w = depth.shape
     ox, oy, oz = origin[0], origin[1], origin[2]
@@ -128,12 +160,13 @@ def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
                     rot[k, 0] * rays_b[i, j, 0] + rot[k, 1] * rays_b[i, j, 1] + rot[k, 2] * rays_b[i, j, 2]
                 )
             labels[i, j] = 0
-    # boxes (few, large): every pixel
+    # boxes (few, large): the pixels of their corners' bounding box, every pixel if a corner is behind the camera
     for n in range(boxes.shape[0]):
-        lo, hi = boxes[n, 0:3], boxes[n, 3:6]
-        for i in range(h):
-            for j in range(w):
-                t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], lo, hi)
+        box = boxes[n]
+        j0, j1, i0, i1 = _box_pixels(box, origin, rot, fx, fy, cx, cy, w, h)
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], box)
                 if t < best[i, j]:
                     best[i, j] = t
                     labels[i, j] = box_labels[n]
@@ -143,10 +176,10 @@ def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, b
         box = _pixel_box(ax - ox, ay - oy, az - oz, bx - ox, by - oy, bz - oz, r, rot, fx, fy, cx, cy, w, h)
         if box[0] > box[1] or box[2] > box[3]:
             continue
+        k = _capsule_consts(ox, oy, oz, ax, ay, az, bx, by, bz, r)
         for i in range(box[2], box[3] + 1):
             for j in range(box[0], box[1] + 1):
-                dx, dy, dz = rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2]
-                t = _capsule_t(ox, oy, oz, dx, dy, dz, ax, ay, az, bx, by, bz, r)
+                t = _capsule_t(rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], k)
                 if t < best[i, j]:
                     best[i, j] = t
                     labels[i, j] = cap_labels[n]

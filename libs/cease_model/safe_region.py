@@ -7,6 +7,7 @@ shrunk cells within reach of the arm spawn potential SCEs aimed at it (DESIGN.md
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numba
@@ -43,6 +44,16 @@ def neighbourhoods(dirs: np.ndarray, max_angle: float) -> tuple[np.ndarray, np.n
     return j[order], angle[order], np.concatenate([[0], np.cumsum(counts)[:-1]])
 
 
+Neighbourhoods = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+_builder: list[Neighbourhoods] = [neighbourhoods]  # what grids build their lists with (:func:`use_neighbourhoods`)
+
+
+def use_neighbourhoods(build: Neighbourhoods) -> None:
+    """Build grids' neighbour lists with ``build``: :func:`neighbourhoods` or something giving the same arrays (a
+    cache of them, e.g. ``cease_runtime.grid_cache``; this module does no I/O)."""
+    _builder[0] = build
+
+
 @dataclass(frozen=True)
 class SafeRegionGrid:
     """Cells of vision states over the whole sphere around a rig's pivot (``resolution`` square, radians).
@@ -75,7 +86,7 @@ class SafeRegionGrid:
         dirs = self.rig.direction(states)
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "directions", dirs)
-        nb, angle, start = neighbourhoods(dirs, self.max_neighbour_angle)
+        nb, angle, start = _builder[0](dirs, self.max_neighbour_angle)
         object.__setattr__(self, "neighbours", nb)
         object.__setattr__(self, "neighbour_angle", angle)
         object.__setattr__(self, "neighbour_start", start)
@@ -115,11 +126,18 @@ def t_sc(depth: np.ndarray, v_max: float, t: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _t_se_kernel(depth, neighbours, angle, start, vt, value, source):  # pragma: no cover - compiled
+    """Each list is sorted by angle, and no depth is below the smallest one: a cell's scan ends once no later
+    neighbour can pass (``angle · d_min ≥ vt``) or none can be shallower than the best so far (``best ≤ d_min``)."""
     n = len(start)
+    d_min = np.inf
+    for k in range(n):
+        d_min = min(d_min, depth[k])
     for k in range(n):
         end = start[k + 1] if k + 1 < n else len(neighbours)
         best, arg = depth[k], k  # a cell is always its own neighbour
         for i in range(start[k] + 1, end):
+            if best <= d_min or angle[i] * d_min >= vt:
+                break
             j = neighbours[i]
             d = depth[j]
             if angle[i] * d < vt and d < best:

@@ -7,17 +7,25 @@ a straight segment can also be given a minimum-jerk profile of a set duration (t
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
-import toppra
-import toppra.algorithm
-import toppra.constraint
 
 from .checks import as_finite
 
-toppra.setup_logging("WARNING")
+
+@functools.cache
+def _toppra() -> ModuleType:
+    """``toppra``, imported on first use (it pulls in matplotlib: ~1 s a process that never plans need not pay)."""
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
+    toppra.setup_logging("WARNING")
+    return toppra
 
 
 @dataclass(frozen=True)
@@ -140,6 +148,7 @@ def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: floa
     dense, arc = dense[keep], arc[keep]
     if len(dense) < 2:
         return hold(path[-1], t0, dt)
+    toppra = _toppra()
     spline = toppra.SplineInterpolator(arc, dense)
     v_max, a_max = TOPP_LIMIT_SHARE * limits.velocity, TOPP_LIMIT_SHARE * limits.acceleration
     vel = np.stack([-v_max, v_max], axis=-1)

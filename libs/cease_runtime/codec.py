@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,14 +63,20 @@ def decode(payload: bytes) -> Envelope:
     return Envelope(raw["schema"], raw["seq"], raw["stamp_ns"], raw["src"], raw["body"])
 
 
+@functools.lru_cache(maxsize=256)
+def _dtype(text: Any) -> np.dtype:
+    return np.dtype(text)
+
+
 def as_array(value: dict[str, Any]) -> np.ndarray:
     """An ``{dtype, shape, data}`` map as a read-only numpy array (raises ValueError when inconsistent)."""
-    dtype = np.dtype(value["dtype"])
+    text = value["dtype"]
+    dtype = _dtype(text) if isinstance(text, str) else np.dtype(text)
     shape = tuple(int(s) for s in value["shape"])
     data = value["data"]
     if not isinstance(data, bytes | bytearray):
         raise ValueError(f"data: expected bytes, got {type(data).__name__}")
-    if any(s < 0 for s in shape) or int(np.prod(shape)) * dtype.itemsize != len(data):
+    if any(s < 0 for s in shape) or math.prod(shape) * dtype.itemsize != len(data):
         raise ValueError(f"shape {list(shape)} × {dtype.str} does not match {len(data)} bytes")
     return np.frombuffer(data, dtype=dtype).reshape(shape)
 
@@ -78,7 +86,7 @@ def arrays_to_numpy(value: Any) -> Any:
     if isinstance(value, dict):
         if value.keys() == ARRAY_KEYS:
             return as_array(value)
-        return {k: arrays_to_numpy(v) for k, v in value.items()}
+        return {k: arrays_to_numpy(v) if isinstance(v, dict | list) else v for k, v in value.items()}
     if isinstance(value, list):
-        return [arrays_to_numpy(v) for v in value]
+        return [arrays_to_numpy(v) if isinstance(v, dict | list) else v for v in value]
     return value

@@ -2,7 +2,8 @@
 
 Supported: an ``object`` of ``properties`` (``required``, ``additionalProperties: false``) whose values are
 ``ndarray`` maps, ``integer`` (``minimum``), ``number`` (``finite``, ``exclusiveMinimum``, ``maximum``) or
-``string`` (``enum``, ``pattern``, ``maxLength``). Anything else returns ``None`` from :func:`compile_schema` and the
+``string`` (``enum``, ``pattern``, ``maxLength``); annotations (``description``, ``title``, ``$comment``) are ignored,
+as jsonschema ignores them. Anything else returns ``None`` from :func:`compile_schema` and the
 registry validates with jsonschema; a test cross-checks both on the same bad inputs.
 """
 
@@ -19,6 +20,7 @@ import numpy as np
 from .codec import ARRAY_KEYS
 
 Check = Callable[[Any], Any]
+ANNOTATIONS = frozenset({"description", "title", "$comment"})  # keywords that validate nothing
 
 
 class FieldError(ValueError):
@@ -27,7 +29,7 @@ class FieldError(ValueError):
         self.field, self.reason = field, reason
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def _dtype(text: str) -> np.dtype:
     return np.dtype(text)
 
@@ -35,6 +37,7 @@ def _dtype(text: str) -> np.dtype:
 def _array_check(name: str, spec: dict[str, Any]) -> Check:
     dtypes = {np.dtype(d).str for d in spec.get("dtype", [])}
     shape = spec.get("shape")
+    fits = _shape_test(shape)
     max_elements = spec.get("max_elements")
     finite = spec.get("finite", False)
 
@@ -43,7 +46,7 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
             raise FieldError(name, "expected an array map {dtype, shape, data}")
         try:
             dtype = _dtype(value["dtype"])
-            dims = [int(s) for s in value["shape"]]
+            dims = tuple([int(s) for s in value["shape"]])
         except (TypeError, ValueError) as exc:
             raise FieldError(name, f"bad array: {exc}") from None
         data = value["data"]
@@ -52,12 +55,10 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
         if dtypes and dtype.str not in dtypes:
             raise FieldError(name, f"dtype {dtype.name} not in {spec['dtype']}")
         size = math.prod(dims)
-        if any(d < 0 for d in dims) or size * dtype.itemsize != len(data):
-            raise FieldError(name, f"bad array: shape {dims} × {dtype.str} does not match {len(data)} bytes")
-        if shape is not None and (
-            len(shape) != len(dims) or any(s is not None and s != d for s, d in zip(shape, dims, strict=True))
-        ):
-            raise FieldError(name, f"shape {dims} does not match {shape}")
+        if size * dtype.itemsize != len(data) or min(dims, default=0) < 0:
+            raise FieldError(name, f"bad array: shape {list(dims)} × {dtype.str} does not match {len(data)} bytes")
+        if not fits(dims):
+            raise FieldError(name, f"shape {list(dims)} does not match {shape}")
         if max_elements is not None and size > max_elements:
             raise FieldError(name, f"{size} elements, more than {max_elements}")
         arr = np.frombuffer(data, dtype=dtype).reshape(dims)
@@ -66,6 +67,17 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
         return arr
 
     return check
+
+
+def _shape_test(shape: list[int | None] | None) -> Callable[[tuple[int, ...]], bool]:
+    """Whether dimensions match ``shape`` (``None``: any length there; no shape: anything)."""
+    if shape is None:
+        return lambda dims: True
+    if None not in shape:
+        fixed = tuple(shape)
+        return lambda dims: dims == fixed
+    ndim, known = len(shape), [(i, s) for i, s in enumerate(shape) if s is not None]
+    return lambda dims: len(dims) == ndim and all(dims[i] == s for i, s in known)
 
 
 def _scalar_check(name: str, spec: dict[str, Any]) -> Check | None:
@@ -120,7 +132,8 @@ def compile_schema(schema: dict[str, Any]) -> Check | None:
     if schema.get("type") != "object" or schema.get("additionalProperties") is not False:
         return None
     fields: dict[str, Check] = {}
-    for name, spec in schema.get("properties", {}).items():
+    for name, annotated in schema.get("properties", {}).items():
+        spec = {k: v for k, v in annotated.items() if k not in ANNOTATIONS}
         check = _array_check(name, spec["ndarray"]) if set(spec) == {"ndarray"} else _scalar_check(name, spec)
         if check is None:
             return None

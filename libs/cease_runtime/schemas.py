@@ -67,21 +67,36 @@ def _field(error: ValidationError) -> str:
     return path or "(root)"
 
 
+class _Validators(dict[str, Any]):
+    """jsonschema validators by ``$id``, each made (its schema checked against the meta-schema) on first use: most
+    messages only ever meet the compiled checker, and checking every schema costs a start-up ~0.4 s."""
+
+    def __init__(self, schemas: dict[str, dict[str, Any]]) -> None:
+        super().__init__()
+        self.schemas = schemas
+
+    def __missing__(self, schema_id: str) -> Any:
+        schema = self.schemas[schema_id]
+        _Validator.check_schema(schema)
+        self[schema_id] = validator = _Validator(schema)
+        return validator
+
+
 class SchemaRegistry:
     """All schemas found in a folder, by their ``$id``. Flat message schemas run through a compiled checker
     (:mod:`cease_runtime.fastcheck`); the rest (scenario and deploy files) through jsonschema."""
 
     def __init__(self, folder: Path | None = None) -> None:
         folder = data_dir("schemas") if folder is None else folder
-        self.validators: dict[str, Any] = {}
+        self.schemas: dict[str, dict[str, Any]] = {}
         self.compiled: dict[str, Any] = {}
         for path in sorted(folder.glob("*.json")):
             schema = json.loads(path.read_text())
-            _Validator.check_schema(schema)
-            self.validators[schema["$id"]] = _Validator(schema)
+            self.schemas[schema["$id"]] = schema
             compiled = compile_schema(schema)
             if compiled is not None:
                 self.compiled[schema["$id"]] = compiled
+        self.validators = _Validators(self.schemas)
 
     def check(self, schema_id: str, body: Any) -> Any:
         """Validate ``body`` against ``schema_id``; return it with arrays converted. Raises :class:`SchemaError`."""
@@ -95,9 +110,9 @@ class SchemaRegistry:
 
     def check_generic(self, schema_id: str, body: Any) -> Any:
         """Validate with jsonschema (every keyword) and convert arrays."""
-        validator = self.validators.get(schema_id)
-        if validator is None:
+        if schema_id not in self.schemas:
             raise SchemaError("schema", f"unknown schema {schema_id!r}")
+        validator = self.validators[schema_id]
         error = next(iter(sorted(validator.iter_errors(body), key=lambda e: list(e.absolute_path))), None)
         if error is not None:
             raise SchemaError(_field(error), error.message)

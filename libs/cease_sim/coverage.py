@@ -20,7 +20,6 @@ from cease_runtime.lockstep import LockstepTransport
 
 from .cell import Cell
 from .human import PARTS
-from .recording import Recorder
 
 
 @dataclass
@@ -155,6 +154,8 @@ def run_coverage(
         "metric": lambda node: CoverageMetric(node, n_parts, cell.min_pixels)
     }
     if record is not None:
+        from .recording import Recorder  # rerun: imported only to record
+
         observers["recorder"] = lambda node: Recorder(node, cell.assembly, record)
     run = run_lockstep(cell, duration, observers, progress)
     metric = run.observers["metric"]

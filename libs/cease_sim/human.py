@@ -7,6 +7,7 @@ the scenario): ``shoulder`` flexion (0 hanging, 90 pointing forward), ``abductio
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -29,11 +30,15 @@ class Person:
     sway: Motion | None
     arms: dict[str, dict[str, Motion]]
 
+    @cached_property
+    def _rotation(self) -> np.ndarray:
+        return rot_z(np.array(self.yaw))
+
     def shapes(self, t: float, index: int) -> tuple[np.ndarray, np.ndarray]:
         """Capsules ``(N, 7)`` (spheres have equal ends) in the world and their labels at time ``t``."""
         s = self.height / 1.75
         base = self.position + (self.sway(t) if self.sway is not None else 0.0)
-        rot = rot_z(np.array(self.yaw))
+        rot = self._rotation
 
         def world(p: np.ndarray) -> np.ndarray:
             return base + rot @ np.asarray(p, dtype=float)

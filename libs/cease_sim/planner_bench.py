@@ -15,7 +15,7 @@ from cease_model.trajectory import densify
 from services.arm_planner.service import ArmPlannerParams
 
 from .avoidance import POSITIONS, avoidance_scenario
-from .cell import ARM_LIMITS, Cell
+from .cell import Cell
 from .scenario import load_scenario
 
 
@@ -25,7 +25,8 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
     path before the hand (timed: RRTConnect, simplification, TOPP-RA and the check of the result)."""
     base = load_scenario("avoidance")
     cell = Cell(base)
-    arm, defaults = cell.arm, ArmPlannerParams(base.arm.waypoints, base.arm.times, False, ARM_LIMITS, base.boxes)
+    arm, limits = cell.arm, cell.description.arm.limits  # the planner service's joint limits
+    defaults = ArmPlannerParams(base.arm.waypoints, base.arm.times, False, limits, base.boxes)
     w0, goal = base.arm.waypoints[0], base.arm.waypoints[-1]
     cloud_ms, insert_ms, export_ms, plan_ms, points = [], [], [], [], []
     failures = blocked = 0
@@ -55,8 +56,8 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
                     points.append(len(cloud))
             t0 = time.perf_counter()
             scene = CollisionScene(arm, defaults.planner)
-            data, _ = omap.octomap_binary(free=False)
-            scene.set_map(data, defaults.octree.octomap_resolution, omap.occupied_centres())
+            data, centres = omap.collision_map()
+            scene.set_map(data, defaults.octree.octomap_resolution, centres)
             scene.set_boxes(base.boxes)
             export_ms.append((time.perf_counter() - t0) * 1e3)
             blocked += scene.first_collision(densify(np.stack([w0, goal]), 0.02)) >= 0
@@ -65,7 +66,7 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
                 if scene.collides_one(start):
                     continue
                 t0 = time.perf_counter()
-                motion = path_motion(scene, start, goal, ARM_LIMITS, 0.0)
+                motion = path_motion(scene, start, goal, limits, 0.0)
                 plan_ms.append((time.perf_counter() - t0) * 1e3)
                 failures += motion is None
 

@@ -61,8 +61,8 @@ class Obstacles:
     def refresh(self) -> None:
         """The scenes get the map as it is now (if clouds came since)."""
         if self.dirty:
-            data, _ = self.map.octomap_binary(free=False)
-            self.map_data = (data, self.octree.octomap_resolution, self.map.occupied_centres())
+            data, centres = self.map.collision_map()
+            self.map_data = (data, self.octree.octomap_resolution, centres)
             for scene in self.scenes:
                 scene.set_map(*self.map_data)
             self.dirty = False

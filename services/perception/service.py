@@ -51,6 +51,7 @@ class Perception:
         self.q: np.ndarray | None = None
         self.frames = 0
         self._camera: tuple[tuple | None, PinholeCamera] = (None, params.camera)
+        self._pose: tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         node.subscribe("servo_driver", params.rig, "head_angles", "cease/head_angles/v1", self.on_angles)
         node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state)
         f = params.frames
@@ -70,13 +71,12 @@ class Perception:
         if depth.shape != (cam.height, cam.width):
             raise ValueError(f"depth: shape {depth.shape}, expected {(cam.height, cam.width)}")
         stamp = msg.body.get("stamp_ns", msg.stamp_ns)  # a real camera's capture time, else the frame's envelope
-        rot, centre = p.geometry.camera_pose(self.angles)
+        rot, centre, quat = self.camera_pose()
         robot = self_filter_mask(
             cam, depth, rot, centre, self.arm.capsule_segments(self.q)[0], p.padding_offset, p.padding_scale
         )
         valid = (depth > 0) & ~robot
         meas = self.detector.measure(msg.body, depth, valid, rot, centre)
-        quat = Rotation.from_matrix(rot).as_quat()  # (x, y, z, w)
         body = {
             "rig": p.rig,
             "ids": meas.ids,
@@ -97,6 +97,14 @@ class Perception:
             cloud = voxel_downsample(back_project(cam, depth, rot, centre, valid), p.voxel).astype(np.float32)
             body = {"rig": p.rig, "points": cloud, "camera_position": centre, "frame_stamp_ns": stamp}
             self.node.publish("obstacle_cloud", "cease/obstacle_cloud/v1", body)
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's rotation, centre and quaternion ``(x, y, z, w)`` at the head angles (kept while they hold)."""
+        key = self.angles.dtype.str.encode() + self.angles.tobytes()
+        if self._pose is None or self._pose[0] != key:
+            rot, centre = self.p.geometry.camera_pose(self.angles)
+            self._pose = (key, (rot, centre, Rotation.from_matrix(rot).as_quat()))
+        return self._pose[1]
 
     def camera_for(self, body: dict) -> PinholeCamera:
         """The description's camera, or the one an RGB-D frame's intrinsics describe (read from the device; pixel
