@@ -19,9 +19,10 @@ from cease_model.parts import DEFAULT_PARTS, Part, part_table
 from cease_model.rig import RigGeometry
 from cease_model.trajectory import ArmTrajectory, JointLimits
 
-# the method's parameters a cell starts from: DESIGN.md §9 with a_max and r_p as chosen by `cease experiment sweep`
-# (README, "Parameters"); one source for the tracker and the scheduler
-DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.2)
+# the method's parameters a cell starts from: DESIGN.md §9 with issue 15's detection probability and revisit time
+# (`cease experiment sweep --campaign-seed 0 --n 5`), then a_max and r_p by the sweep on training campaign scenes
+# 0–19 (`--campaign-seed 0 --n 10`, then 10 …19; README "Tuning"); one source for the tracker and the scheduler
+DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.1, p_detect=0.6, revisit_tau=1.5)
 
 # the arm near people: half the JAKA Zu7's joint speed and a moderate acceleration (cobot speed for shared work)
 DEFAULT_ARM_SPEED = 1.57

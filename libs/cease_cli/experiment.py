@@ -39,6 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="a Cell field (scheduler_hz, min_pixels) or CoosParams field (gamma, alpha, smooth_sigma, a_max, ...)",
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
+    sweep.add_argument(
+        "--campaign-seed",
+        type=int,
+        default=None,
+        help="sweep on the campaign scenes from this seed (training seeds < 10000 only) instead of --scenarios",
+    )
+    sweep.add_argument("--n", type=int, default=10, help="campaign scenes (with --campaign-seed)")
+    sweep.add_argument("--jobs", type=int, default=1, help="parallel processes (with --campaign-seed)")
     sweep.set_defaults(run=run_sweep_command)
     arm_experiments.register(kinds)
     campaign.register(kinds)
@@ -133,6 +141,23 @@ def _grid(specs: list[str]) -> list[dict[str, float]]:
     return [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
 
 
+def run_campaign_sweep(args: argparse.Namespace) -> int:
+    """``--campaign-seed``: the grid on a training campaign, ranked (:mod:`cease_sim.campaign.sweep`)."""
+    from cease_sim.campaign.sweep import sweep_campaign, sweep_line, training_scenes
+
+    seeds = training_scenes(args.campaign_seed, args.n)
+    grid = _grid(args.param)
+    print(f"sweep: {len(grid)} settings × scenes {seeds.start}…{seeds[-1]} (training), cease, {args.duration:g} s")
+    rows = sweep_campaign(args.out, seeds, grid, args.duration, args.jobs)
+    print("best first (fewest moving contacts, productivity ≥ 0.8, worst family's coverage, mean coverage):")
+    for row in rows:
+        print("  " + sweep_line(row))
+    summary = {"campaign_seed": args.campaign_seed, "n": args.n, "duration_s": args.duration, "rows": rows}
+    (args.out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"wrote {args.out / 'sweep.json'}")
+    return 0
+
+
 def run_sweep_command(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -142,6 +167,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     from cease_sim.coverage import run_coverage
     from cease_sim.scenario import load_scenario
 
+    if args.campaign_seed is not None:
+        return run_campaign_sweep(args)
     scenarios = [load_scenario(s) for s in args.scenarios.split(",")]
     rows = []
     for setting in _grid(args.param):

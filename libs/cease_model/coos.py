@@ -3,6 +3,10 @@
 ``J = Σ_j γʲ ln(1 − p̂_c^j) + αʲ ln p(s^j | s^{j−1})`` over candidate trajectories of both rigs. Known and potential
 SCEs are rolled out with the OUE law under each candidate's observations; an SCE is validly observed when either
 camera sees it (frustum and no occlusion by the arm). Both rigs are chosen jointly by coordinate ascent on J.
+Issue 15: a look finds a part only with probability ``p_detect`` (the rollout takes the expectation,
+:func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O = p_detect``), and a known SCE out of the arm's
+reach within the horizon adds ``ln(1 − w (1 − O)(1 − u))`` to J with ``w`` its :meth:`Coos.revisit` weight (not to
+the CPE), so every tracked part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective.
 """
 
 from __future__ import annotations
@@ -14,7 +18,8 @@ import numpy as np
 from .candidates import ServoLimits, aim_points, candidate_targets, servo_follow
 from .checks import as_finite, check_positive
 from .coos_kernels import frustum_visibility, risk_kernel, risk_memo, smoothness_kernel
-from .cpe import collision_steps, worst_case_steps
+from .cpe import collision_steps, reach_time, revisit_weight, worst_case_steps
+from .geometry import capsule_clearance
 from .oue import invalid_observation_covariance
 from .rig import RigGeometry
 from .safe_region import PotentialParams, SafeRegionGrid, SafeRegionUpdate, spawn_potentials
@@ -39,6 +44,8 @@ class CoosParams:
     eps: float = 1e-6
     d_max: float = 3.0
     rounds: int = 3
+    p_detect: float = 1.0  # chance a look finds a part in view (the detector's; 1: the paper's perfect detector)
+    revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
     potentials: PotentialParams = field(default_factory=PotentialParams)
     servo: ServoLimits = field(default_factory=ServoLimits)
 
@@ -47,6 +54,8 @@ class CoosParams:
             check_positive(f"coos.{name}", getattr(self, name))
         if self.steps < 1 or self.rounds < 1:
             raise ValueError(f"coos.steps/rounds: must be ≥ 1, got {self.steps}, {self.rounds}")
+        if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0:
+            raise ValueError(f"coos.p_detect in (0, 1], revisit_tau ≥ 0: got {self.p_detect}, {self.revisit_tau}")
         for name in ("gamma", "alpha"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"coos.{name}: must be in (0, 1], got {getattr(self, name)}")
@@ -92,6 +101,7 @@ class Scene:
     lam_x: np.ndarray  # (K,)
     lam_v: np.ndarray  # (K,)
     p_orient: np.ndarray  # (2, K): orientation certainty factor if unobserved / observed
+    reach: np.ndarray  # (K,): revisit weight (cpe.revisit_weight), 0 for potential SCEs
 
 
 class Coos:
@@ -134,7 +144,17 @@ class Coos:
         blocks = np.stack([sces.cov[:, COV_X], sces.cov[:, COV_V], so_unobserved, sces.cov[:, COV_O]])
         lam_x, lam_v, *lam_o = np.linalg.eigvalsh(blocks)[..., -1]
         p_orient = chi2_3_cdf(p.r_o**2 / np.stack(lam_o))
-        return Scene(sces, x, l_nom, l_worst, occluded, lam_x, lam_v, p_orient)
+        return Scene(sces, x, l_nom, l_worst, occluded, lam_x, lam_v, p_orient, self.revisit(sces, caps))
+
+    def revisit(self, sces: SCEs, caps: np.ndarray) -> np.ndarray:
+        """Each known SCE's revisit weight: :func:`~cease_model.cpe.revisit_weight` of its soonest reach of the
+        arm over the horizon (:func:`~cease_model.cpe.reach_time`, at its speed and ``a_max``)."""
+        p = self.params
+        if p.revisit_tau <= 0 or not len(sces):
+            return np.zeros(len(sces))
+        clear = capsule_clearance(sces.x[None], caps[:, None]).min(axis=0) - sces.radius - p.margin
+        t = reach_time(clear, np.linalg.norm(sces.v, axis=-1), p.a_max)
+        return np.where(sces.potential, 0.0, revisit_weight(t, p.revisit_tau))
 
     # -- candidates ---------------------------------------------------------------------------------------------
     def candidates(self, inp: PlanningInput, scene: Scene) -> list[np.ndarray]:
@@ -177,11 +197,13 @@ class Coos:
     def risk(self, observed: np.ndarray, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """``Σ_j γʲ ln(1 − p̂_c^j)`` per candidate and the combined CPE ``(B, n)`` for observations ``(B, n, K)``.
 
-        Known SCEs: OUE rollout of the variance bounds, certainty, eq. PoE. Potential SCEs: certainty 0, removed
-        once observed (DESIGN.md §8.8). ``ln(1 − p̂_c) = Σ_k ln(1 − p̂_k)`` (independence, §8.4) with each ``p̂_k``
-        clipped below ``1 − ε``, so clearing one of several certain threats still counts. Compiled
-        (:func:`~cease_model.coos_kernels.risk_kernel`: oue.variance_bound_step, sce.chi2_3_cdf, cpe.poe,
-        cpe.log_survival and cpe.combine_cpe in one pass per candidate).
+        Known SCEs: OUE rollout of the variance bounds in expectation over the detector (``p_detect``), certainty,
+        eq. PoE with ``O = p_detect`` where seen, and the revisit term of those out of reach (J only). Potential
+        SCEs: certainty 0, removed once observed (DESIGN.md §8.8). ``ln(1 − p̂_c) = Σ_k ln(1 − p̂_k)``
+        (independence, §8.4) with each ``p̂_k`` clipped below ``1 − ε``, so clearing one of several certain threats
+        still counts. Compiled (:func:`~cease_model.coos_kernels.risk_kernel`: oue.expected_variance_step,
+        sce.chi2_3_cdf, cpe.poe, cpe.revisit_weight, cpe.log_survival and cpe.combine_cpe in one pass per
+        candidate).
         """
         observed = np.ascontiguousarray(observed, dtype=bool)
         return self._risk(observed, np.zeros(observed.shape[1:], bool), scene, self._memo(scene))
@@ -195,7 +217,8 @@ class Coos:
         p = self.params
         gamma = p.gamma ** np.arange(1, p.steps + 1)
         args = (scene.sces.potential, scene.lam_x, scene.lam_v, scene.p_orient, scene.l_nominal, scene.l_worst)
-        return risk_kernel(vis, other, *args, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
+        const = (p.p_detect, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
+        return risk_kernel(vis, other, *args, scene.reach, *const)
 
     # -- search -------------------------------------------------------------------------------------------------
     def plan(self, inp: PlanningInput) -> VisionPlan:

@@ -130,11 +130,30 @@ def _chi2_3_cdf(x):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def risk_kernel(
-    vis, other, potential, lam_x0, lam_v0, p_orient, l_nom, l_worst, dt, a_max, meas_var, r_p2, eps, gamma, memo
+    vis,
+    other,
+    potential,
+    lam_x0,
+    lam_v0,
+    p_orient,
+    l_nom,
+    l_worst,
+    reach,
+    p_detect,
+    dt,
+    a_max,
+    meas_var,
+    r_p2,
+    eps,
+    gamma,
+    memo,
 ):  # pragma: no cover - compiled
     """Coos.risk for observations ``vis (B, n, K) | other (n, K)``: per candidate ``Σ_j γʲ Σ_k ln(1 − p̂_k^j)`` and
-    the combined CPE ``(B, n)``. Known SCEs: oue.variance_bound_step, certainty sce.chi2_3_cdf × the orientation
-    factor, cpe.poe; potential SCEs: cpe.poe with certainty 0 until first observed, then 0; cpe.log_survival.
+    the combined CPE ``(B, n)``. Known SCEs: oue.expected_variance_step (oue.variance_bound_step when
+    ``p_detect`` is 1), certainty sce.chi2_3_cdf × the orientation factor, cpe.poe with ``O = p_detect`` where
+    seen (its expectation over the detector); potential SCEs: cpe.poe with certainty 0 until first observed, then 0;
+    cpe.log_survival. ``reach (K,)``: cpe.revisit_weight of SCEs that touch no link in the horizon, their revisit
+    term in J (not in the CPE).
 
     A known SCE's term at step ``j`` depends only on whether it was observed at steps ``1..j``: ``memo`` (see
     :func:`risk_memo`) keeps ``ln(1 − p̂)`` and ``1 − p̂`` per SCE and observation prefix (a node of the binary tree
@@ -164,16 +183,17 @@ def risk_kernel(
             lam_x, lam_v, node = lam_x0[i], lam_v0[i], 1
             for j in range(n):
                 o = vis[c, j, i] or other[j, i]
-                if o:
-                    lam_x = lam_x * meas_var / (lam_x + meas_var)
-                else:
-                    lam_x, lam_v = lam_x + dt**2 * lam_v, lam_v + grow_v
+                of = p_detect if o else 0.0
+                fused = lam_x * meas_var / (lam_x + meas_var)
+                lam_x = of * fused + (1.0 - of) * (lam_x + dt**2 * lam_v)
+                lam_v = lam_v + (1.0 - of) * grow_v
                 node = 2 * node + (1 if o else 0)
                 if not use_memo or not filled[q, node]:
-                    ln, lw, of = 1.0 if l_nom[j, i] else 0.0, 1.0 if l_worst[j, i] else 0.0, 1.0 if o else 0.0
+                    ln, lw = 1.0 if l_nom[j, i] else 0.0, 1.0 if l_worst[j, i] else 0.0
                     u = _chi2_3_cdf(r_p2 / lam_x) * (p_orient[1, i] if o else p_orient[0, i])
                     p = (1.0 - ln) * lw * (of - 1.0) * (u - 1.0) + ln * (1.0 - of * u)
-                    term = np.log1p(-min(max(p, 0.0), 1.0 - eps)) if p != 0.0 else 0.0
+                    w = reach[i] * (1.0 - of) * (1.0 - u) if ln == 0.0 and lw == 0.0 else 0.0
+                    term = np.log1p(-min(max(p + w, 0.0), 1.0 - eps)) if p + w != 0.0 else 0.0
                     if not use_memo:
                         ln_surv[j] += term
                         surv[j] *= 1.0 - p

@@ -103,3 +103,17 @@ def combine_cpe(p: np.ndarray, axis: int = -1) -> np.ndarray:
 def log_survival(p: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     """``ln(1 − p̂)`` with ``p̂`` clipped below ``1 − ε`` (DESIGN.md §8.4), so a certain collision costs ``ln ε``."""
     return np.log1p(-np.clip(p, 0.0, 1.0 - eps))
+
+
+def reach_time(clearance: np.ndarray, speed: np.ndarray, a_max: float) -> np.ndarray:
+    """Soonest time (s) an SCE ``clearance`` m from the arm, moving at ``speed`` m/s toward it and accelerating at
+    ``a_max``, can touch it: the root of ``speed·t + a_max t²/2 = clearance`` (0 when already touching)."""
+    d, v = np.maximum(np.asarray(clearance, float), 0.0), np.asarray(speed, float)
+    return 2 * d / np.maximum(v + np.sqrt(v**2 + 2 * a_max * d), 1e-12)
+
+
+def revisit_weight(t_reach: np.ndarray, tau: float) -> np.ndarray:
+    """The weight ``exp(−t_reach/τ)`` of an SCE that reaches no link within the horizon in J (DESIGN.md §8 beyond,
+    issue 15): it enters as ``p̂ = w (1 − O)(1 − u)`` (eq. PoE's worst-case branch, weighted), so COOS revisits
+    every tracked part the sooner the closer it can get to the arm; ``τ = 0`` turns it off (weight 0)."""
+    return np.exp(-np.asarray(t_reach, float) / tau) if tau > 0 else np.zeros(np.shape(t_reach))

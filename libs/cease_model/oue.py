@@ -108,3 +108,14 @@ def variance_bound_step(
     grown_x = lam_x + t**2 * lam_v
     fused_x = lam_x * meas_var / (lam_x + meas_var)
     return np.where(obs, fused_x, grown_x), np.where(obs, lam_v, lam_v + t**2 * a_max**2)
+
+
+def expected_variance_step(
+    lam_x: np.ndarray, lam_v: np.ndarray, t: float, detect: np.ndarray, a_max: float, meas_var: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`variance_bound_step` in expectation over the detector: a look at a part finds it only with
+    probability ``detect`` (0 where it is not in view), so the bounds are the ``detect``-weighted mean of the fused
+    and the grown ones. ``detect`` 1 (a perfect detector) or 0 is :func:`variance_bound_step` exactly."""
+    d = np.asarray(detect, dtype=float)
+    fused_x = lam_x * meas_var / (lam_x + meas_var)
+    return d * fused_x + (1.0 - d) * (lam_x + t**2 * lam_v), lam_v + (1.0 - d) * t**2 * a_max**2

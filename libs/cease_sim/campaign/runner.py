@@ -18,12 +18,31 @@ REFERENCE = "reference"  # the run with nobody in the cell (its cameras: the sta
 
 @dataclass(frozen=True)
 class Job:
-    """One run: scene ``seed`` from ``file`` with ``policy`` (or :data:`REFERENCE`) for ``duration`` s."""
+    """One run: scene ``seed`` from ``file`` with ``policy`` (or :data:`REFERENCE`) for ``duration`` s; ``params``:
+    ``(name, value)`` overrides of the cell's ``CoosParams`` or ``Cell`` fields (a sweep's setting)."""
 
     seed: int
     policy: str
     file: str
     duration: float
+    params: tuple[tuple[str, float], ...] = ()
+
+
+def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
+    """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
+    fields replaced, and the ``Cell`` fields (cast to their type); an unknown name raises ``ValueError``."""
+    from cease_cell.description import DEFAULT_COOS
+    from cease_model.coos import CoosParams
+
+    from ..cell import Cell
+
+    coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
+    unknown = [k for k in params if k not in coos and k not in cell]
+    if unknown:
+        raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
+    out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
+    wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
+    return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -39,7 +58,8 @@ def run_job(job: Job) -> dict[str, Any]:
     reference = job.policy == REFERENCE
     if reference:
         scenario = replace(scenario, people=())
-    cell = Cell(scenario, policy="static" if reference else job.policy, seed=job.seed, planner=True)
+    overrides = cell_overrides(dict(job.params))
+    cell = Cell(scenario, policy="static" if reference else job.policy, seed=job.seed, planner=True, **overrides)
     observers: dict[str, Callable] = {"progress": ProgressMetric}
     if not reference:
         n_parts = len(scenario.people) * len(PARTS)
@@ -69,7 +89,8 @@ def run_all(jobs: list[Job], out: Path, workers: int, show: bool = True) -> list
 
     def done(job: Job, result: dict[str, Any]) -> None:
         results[job] = result
-        (out / "runs" / f"{job.seed}-{job.policy}.json").write_text(json.dumps(result) + "\n")
+        tag = "".join(f"-{k}={v:g}" for k, v in job.params)
+        (out / "runs" / f"{job.seed}-{job.policy}{tag}.json").write_text(json.dumps(result) + "\n")
         if show:
             sys.stderr.write(progress_bar(len(results), len(jobs), started))
             sys.stderr.flush()

@@ -1,0 +1,75 @@
+"""Tuning on a training campaign (issue 15): CEASE on scenes ``seed … seed + n − 1`` (< 10000 only) for every
+setting of a parameter grid, scored with the campaign's metrics.
+
+Each setting is ranked by the targets in order: fewest contacts with the arm moving, then productivity ≥ 0.8 of
+the no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .runner import REFERENCE, Job, run_all
+from .scenes import EVALUATION_START, FAMILIES, split, write_scene
+
+MIN_PRODUCTIVITY = 0.8
+
+
+def training_scenes(seed: int, n: int) -> range:
+    """Scene seeds of a tuning campaign; evaluation seeds (≥ 10000) are refused: nothing is chosen on them."""
+    seeds = range(seed, seed + n)
+    if n < 1 or split(seeds) != "training":
+        raise ValueError(f"--campaign-seed: tuning uses training scenes only (< {EVALUATION_START}), got {seed}+{n}")
+    return seeds
+
+
+def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
+    """A setting's figures over its runs (one per scene): moving contacts, scenes touched, productivity (segments
+    over the references'), mean visible coverage and per family."""
+    ref = sum(refs[r["seed"]] for r in runs)
+    fam: dict[str, list[float]] = {}
+    for r in runs:
+        fam.setdefault(FAMILIES[r["seed"] % len(FAMILIES)], []).append(r["coverage"]["Avg"])
+    return {
+        "contacts_moving": int(sum(r["contacts_moving"] for r in runs)),
+        "touched": int(sum(r["contacts_moving"] > 0 for r in runs)),
+        "min_separation_m": round(float(min(r["min_separation_m"] for r in runs)), 4),
+        "productivity": round(sum(r["segments"] for r in runs) / ref, 4) if ref else None,
+        "coverage_avg": round(float(np.mean([r["coverage"]["Avg"] for r in runs])), 4),
+        "families": {k: round(float(np.mean(v)), 4) for k, v in sorted(fam.items())},
+    }
+
+
+def rank_key(s: dict[str, Any]) -> tuple:
+    """Sort key, best first: fewer moving contacts, productive enough, worst family, mean coverage."""
+    productive = s["productivity"] is not None and s["productivity"] >= MIN_PRODUCTIVITY
+    return (s["contacts_moving"], not productive, -min(s["families"].values()), -s["coverage_avg"])
+
+
+def sweep_campaign(
+    out: Path, seeds: range, grid: list[dict[str, float]], duration: float, jobs: int, show: bool = True
+) -> list[dict[str, Any]]:
+    """Every setting of ``grid`` with ``cease`` on ``seeds`` (and each scene once with nobody); rows, best first."""
+    scenes = [write_scene(out, s, duration) for s in seeds]
+    work = [Job(s["seed"], REFERENCE, s["file"], duration) for s in scenes]
+    work += [Job(s["seed"], "cease", s["file"], duration, tuple(sorted(g.items()))) for g in grid for s in scenes]
+    runs = run_all(work, out, jobs, show)
+    refs = {r["seed"]: r["segments"] for r in runs[: len(scenes)]}
+    rows = []
+    for k, setting in enumerate(grid):
+        mine = runs[len(scenes) * (k + 1) : len(scenes) * (k + 2)]
+        rows.append({"params": setting, **score(mine, refs)})
+    return sorted(rows, key=rank_key)
+
+
+def sweep_line(row: dict[str, Any]) -> str:
+    """One printed row of a campaign sweep."""
+    fam = " ".join(f"{k} {v:.3f}" for k, v in row["families"].items())
+    prod = "–" if row["productivity"] is None else f"{row['productivity']:.3f}"
+    return (
+        f"{row['params']}: moving contacts {row['contacts_moving']} ({row['touched']} scenes), "
+        f"productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
+    )

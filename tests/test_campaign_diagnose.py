@@ -1,0 +1,59 @@
+"""The campaign diagnosis: each moving contact classified by what the cameras, the detector and the tracker did."""
+
+import numpy as np
+import pytest
+
+from cease_model.arm import load_jaka_zu7
+from cease_model.cell import default_coos
+from cease_sim.campaign.diagnose import TraceMetric, part_centres, touching_part
+from cease_sim.campaign.scenes import draw_scene
+from cease_sim.scenario import build_scenario
+
+
+class _Node:
+    def subscribe(self, *args, **kwargs) -> None:
+        pass
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    table, _ = draw_scene(0, 6.0)
+    return build_scenario(table, "test")
+
+
+def _trace(scenario, in_view: bool, seen: bool, detected: bool, error: float) -> TraceMetric:
+    coos = default_coos()
+    trace = TraceMetric(_Node(), scenario, coos.rigs, ("left", "right"), 5 * len(scenario.people))
+    n = trace.n_parts
+    for t in np.arange(1.0, 2.01, 1 / 30):
+        trace.frames.append((t, np.full(n, in_view), np.full(n, seen)))
+        if detected:
+            trace.detected[round(t * 1e9)] = {3}
+    truth = part_centres(scenario, 2.0, n)[2]
+    trace.tracks.append((1.95, {3: (truth + np.array([error, 0.0, 0.0]), 0.9)}))
+    trace.events.append((1.8, "replan"))
+    return trace
+
+
+@pytest.mark.parametrize(
+    "case, why",
+    [
+        ((False, False, False, 0.0), "out_of_view"),
+        ((True, False, False, 0.0), "occluded"),
+        ((True, True, False, 0.0), "detector"),
+        ((True, True, True, 0.5), "tracker"),
+        ((True, True, True, 0.02), "reaction"),
+    ],
+)
+def test_contacts_are_classified_by_the_first_link_that_failed(scenario, case, why):
+    got = _trace(scenario, *case).explain(2.0, 3, 1.0, 0.15)
+    assert got["why"] == why and got["part"] == 3
+    assert got["planner"] == (["replan@-0.20"])
+
+
+def test_the_touching_part_is_the_nearest_to_the_links(scenario):
+    arm = load_jaka_zu7()
+    q = np.array([0.0, 1.3, -1.6, 0.3, -1.57, 0.0])
+    _, labels = scenario.shapes(3.0)
+    part = touching_part(scenario, arm, 3.0, q)
+    assert part in set(labels.tolist())

@@ -1,0 +1,53 @@
+"""`cease experiment sweep --campaign-seed`: training scenes only, settings ranked by the issue's targets."""
+
+import pytest
+
+from cease_cli.main import main
+from cease_sim.campaign.runner import cell_overrides
+from cease_sim.campaign.sweep import rank_key, score, training_scenes
+
+
+def _run(seed: int, moving: int, segments: int, cov: float) -> dict:
+    return {
+        "seed": seed,
+        "contacts_moving": moving,
+        "min_separation_m": 0.1 - moving,
+        "segments": segments,
+        "coverage": {"Avg": cov},
+    }
+
+
+def test_tuning_refuses_evaluation_scenes():
+    assert training_scenes(0, 10) == range(10)
+    for seed, n in ((10000, 5), (9998, 5), (0, 0)):
+        with pytest.raises(ValueError, match="training|evaluation"):
+            training_scenes(seed, n)
+
+
+def test_the_cli_refuses_evaluation_scenes_before_running_anything(tmp_path, capsys):
+    assert main(["experiment", "sweep", "--campaign-seed", "10000", "--n", "3", "--out", str(tmp_path)]) == 2
+    assert "training scenes only" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_score_and_ranking_follow_the_targets():
+    refs = {0: 10, 1: 10}
+    safe_slow = score([_run(0, 0, 5, 0.9), _run(1, 0, 5, 0.9)], refs)
+    safe = score([_run(0, 0, 9, 0.6), _run(1, 0, 9, 0.7)], refs)
+    better = score([_run(0, 0, 9, 0.8), _run(1, 0, 9, 0.7)], refs)
+    touching = score([_run(0, 1, 10, 0.95), _run(1, 0, 10, 0.95)], refs)
+    assert safe["productivity"] == 0.9 and safe["families"] == {"front_reach": 0.6, "side_reach": 0.7}
+    assert touching["contacts_moving"] == 1 and touching["touched"] == 1
+    ranked = sorted([touching, safe_slow, safe, better], key=rank_key)
+    assert ranked == [better, safe, safe_slow, touching]
+
+
+def test_overrides_reach_the_coos_parameters_and_the_cell():
+    from cease_cell.description import DEFAULT_COOS
+
+    got = cell_overrides({"a_max": 3.0, "min_pixels": 25.0})
+    assert got["coos_params"].a_max == 3.0 and got["coos_params"].r_p == DEFAULT_COOS.r_p
+    assert got["min_pixels"] == 25 and isinstance(got["min_pixels"], int)
+    assert cell_overrides({}) == {}
+    with pytest.raises(ValueError, match="unknown parameter 'nope'"):
+        cell_overrides({"nope": 1.0})
