@@ -176,3 +176,24 @@ def test_the_servo_driver_commands_a_new_trajectory_on_arrival(cell):
     b.feed(0.013, "scheduler", "main", "vision_trajectory/left", "cease/vision_trajectory/v1", body)
     b.bus.run_until(0.0131)  # between the 50 Hz cycles at 0 and 20 ms
     np.testing.assert_allclose(b.service.head.goal, [0.3, 0.1])
+
+
+def test_the_tracker_gates_a_stray_measurement_but_restarts_a_lost_track(cell):
+    b = Bench(cell, "tracker", "main")
+    here, there = np.array([1.0, 0.0, 0.3]), np.array([1.0, 1.2, 0.3])
+    for k, x in enumerate([here] * 5 + [there] + [here] * 2 + [there] * 3):
+        b.feed(
+            0.02 + 0.033 * k,
+            "perception",
+            "left",
+            "observations",
+            "cease/observations/v1",
+            _observation("left", BODY, x, 1e-4),
+        )
+    b.bus.run_until(0.02 + 0.033 * 5 + 0.01)
+    tracker = b.service
+    np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], here, atol=0.01)  # one stray: gated, kept
+    assert tracker.gated == 1 and tracker.reseeded == 0
+    b.bus.run_until(0.02 + 0.033 * 10 + 0.01)
+    assert tracker.gated == 4 and tracker.reseeded == 1  # three in a row: the track was lost, it starts over there
+    np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], there, atol=0.01)

@@ -1,4 +1,4 @@
-"""The arm driver's watchdog on the lockstep bus: stale data, a vanished service, high CPE with no safe plan."""
+"""The arm driver's watchdog on the lockstep bus: stale data, a vanished service, a high CPE no new plan lowers."""
 
 import numpy as np
 import pytest
@@ -79,12 +79,24 @@ def test_a_vanished_liveliness_token_stops_the_arm_at_once():
     assert "feeder/main not alive" in rig.driver.stopped_by["watchdog"]
 
 
+def test_high_cpe_stops_the_arm_unless_a_new_plan_brings_it_down_within_the_grace():
+    dog = Watchdog(PARAMS, Watched((), ()))
+    dog.cpe_update(0.95, 1.0)
+    dog.plan("replan", 1.1)  # a new plan: its own 0.3 s to lower the CPE
+    assert dog.faults(1.39) == [] and dog.faults(1.41) == ["CPE 0.95 > 0.8 for 0.3 s after the last plan"]
+    dog.plan("brake", 1.45)  # a brake is no plan
+    assert dog.faults(1.5) != []
+    dog.plan("replan", 1.5)
+    dog.cpe_update(0.5, 1.6)  # this plan is safe
+    assert dog.faults(2.5) == []
+
+
 @pytest.mark.parametrize("safe_plan", [False, True])
-def test_high_cpe_stops_only_without_a_safe_plan(safe_plan):
+def test_a_cpe_that_stays_high_stops_the_arm_replanned_or_not(safe_plan):
     rig = Rig(cpe=0.95)
     rig.send(0.1, 1, "replan" if safe_plan else "stop")
     rig.bus.run_until(1.2)
-    assert ("watchdog" in rig.driver.stopped_by) != safe_plan
+    assert "watchdog" in rig.driver.stopped_by and [s for _, s in rig.events] == ["stop"]  # never released
 
 
 def test_faults_name_what_is_wrong():

@@ -21,7 +21,7 @@ from .link_kernels import PointIndex, broad_phase, capsule_frame
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
 ou.setLogLevel(ou.LOG_WARN)
-ou.RNG.setSeed(1)  # OMPL takes one seed per process, before its first sample; planning is time-limited anyway
+ou.RNG.setSeed(1)  # OMPL takes one seed per process, before its first sample
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,10 @@ class PlannerParams:
     first_joint: int = 2
     plan_time: float = 0.12  # s for RRTConnect (a planning check must stay within the watchdog's heartbeat age)
     simplify_time: float = 0.03  # s for the path simplifier
+    # > 0: the budgets in OMPL termination checks instead of seconds (about what the times allow here), so that a
+    # run does not depend on the machine's speed — what the in-line planner of a lockstep run uses
+    plan_checks: int = 0
+    simplify_checks: int = 0
     rrt_range: float = 0.6  # rad
     resolution: float = 0.04  # rad between checked configurations along a motion
     joint_range: float = 3.14  # planning bounds: the joint limits, and at most this far from the start (rad)
@@ -137,6 +141,14 @@ class CollisionScene:
         return -1
 
 
+def _budget(seconds: float, checks: int) -> ob.PlannerTerminationCondition:
+    """Stop after ``seconds``, or — deterministic — after ``checks`` termination checks when that is > 0."""
+    if checks <= 0:
+        return ob.timedPlannerTerminationCondition(seconds)
+    count = iter(range(checks))
+    return ob.PlannerTerminationCondition(lambda: next(count, None) is None)
+
+
 def plan_path(scene: CollisionScene, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
     """A collision-free joint path ``(M, nq)`` from ``start`` to ``goal`` by RRTConnect, simplified; ``None`` if
     the start or goal is in collision or no exact solution is found within ``plan_time``."""
@@ -168,9 +180,9 @@ def plan_path(scene: CollisionScene, start: np.ndarray, goal: np.ndarray) -> np.
     for j in range(n):
         s[j], g[j] = float(start[j]), float(goal[j])
     setup.setStartAndGoalStates(s, g)
-    if not setup.solve(p.plan_time) or not setup.haveExactSolutionPath():
+    if not setup.solve(_budget(p.plan_time, p.plan_checks)) or not setup.haveExactSolutionPath():
         return None
-    setup.simplifySolution(p.simplify_time)
+    setup.simplifySolution(_budget(p.simplify_time, p.simplify_checks))
     path = setup.getSolutionPath()
     return np.array([[path.getState(k)[j] for j in range(n)] for k in range(path.getStateCount())])
 

@@ -2,8 +2,9 @@
 
 The arm moves only while every watched stream delivered within its ``max_age``, every required service's
 liveliness token is present, and the tracker's CPE of the arm's plan has not stayed above ``cpe_threshold`` for
-``cpe_grace`` without the planner offering a new (non-stop) trajectory since it rose. After a fault it resumes only
-once all of that has held for ``resume_after`` (ISO 10218-1 protective stop: the resume is deliberate, not a flicker).
+``cpe_grace`` since it rose or since the planner's last new (non-stop) trajectory, whichever is later. After a fault
+it resumes only once all of that has held for ``resume_after`` (ISO 10218-1 protective stop: the resume is
+deliberate, not a flicker).
 """
 
 from __future__ import annotations
@@ -94,9 +95,9 @@ class Watchdog:
             if age > s.max_age:
                 out.append(f"{s.name} {'never received' if age == float('inf') else f'{age * 1e3:.0f} ms old'}")
         out += [f"{name} not alive" for name, ok in self.alive.items() if not ok]
-        high = self.cpe_high_since
-        if high is not None and now - high >= self.p.cpe_grace and self.safe_plan_at < high:
-            out.append(f"CPE {self.cpe:.2f} > {self.p.cpe_threshold} and no safe plan")
+        high = self.cpe_high_since  # a new plan gets its own grace to bring the CPE down, no more
+        if high is not None and now - max(high, self.safe_plan_at) >= self.p.cpe_grace:
+            out.append(f"CPE {self.cpe:.2f} > {self.p.cpe_threshold} for {self.p.cpe_grace:g} s after the last plan")
         return out
 
     def may_resume(self, now: float, faults: list[str]) -> bool:

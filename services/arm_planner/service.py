@@ -16,7 +16,7 @@ import logging
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -36,6 +36,8 @@ from cease_runtime.bus import Message, Node, QoS
 from .obstacles import Obstacles
 
 log = logging.getLogger("cease.arm_planner")
+
+INLINE_CHECKS = (120, 40)  # the in-line planner's budgets in termination checks (≈ 1 ms each here)
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,10 @@ class ArmPlanner:
     def __init__(self, node: Node, params: ArmPlannerParams, arm: ArmModel) -> None:
         self.node, self.p, self.arm = node, params, arm
         paddings = (params.box_padding, params.self_padding)
-        self.obstacles = Obstacles(arm, params.planner, params.octree, params.boxes, paddings)
+        planner = params.planner
+        if not params.planning_thread and not planner.plan_checks:  # in line (lockstep): independent of CPU speed
+            planner = replace(planner, plan_checks=INLINE_CHECKS[0], simplify_checks=INLINE_CHECKS[1])
+        self.obstacles = Obstacles(arm, planner, params.octree, params.boxes, paddings)
         self.scene, self.tight_scene = self.obstacles.scenes
         self.checked_in = self.scene
         self.executor = ThreadPoolExecutor(1, "planning") if params.planning_thread else None

@@ -31,6 +31,7 @@ class TrackerParams:
     sigma_w: float = 0.5
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is
+    reseed_after: int = 3  # this many measurements of a part in a row outside its gate: the track is lost, restart
     alpha_max: float = 20.0  # rad/s²: how fast a limb's angular velocity may change (the ω filter's process noise)
     r_p: float = 0.1
     r_o: float = 0.5
@@ -48,7 +49,9 @@ class Tracker:
         self.tracks: dict[int, TrackState] = {}
         self.limbs: dict[int, LimbTrack] = {}  # parts whose limb direction was seen
         self.gated = 0  # measurements outside their track's gate
-        node.details["tracker"] = lambda: {"gated": self.gated, "tracks": len(self.tracks)}
+        self.gated_run: dict[int, int] = {}  # per part: measurements in a row outside the gate
+        self.reseeded = 0
+        node.details["tracker"] = lambda: {"gated": self.gated, "reseeded": self.reseeded, "tracks": len(self.tracks)}
         self.depth = {rig: initial_safe_region(grids[rig], params.d_max) for rig in params.rigs}
         self.update = {
             rig: t_s(self.depth[rig], grids[rig], params.v_max, 1e-3, np.full(grids[rig].size, params.d_max))
@@ -99,8 +102,13 @@ class Tracker:
                 continue
             innovation = z - mean[:3]
             if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
-                self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction
+                self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
+                self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
+                if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
+                    self.tracks[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), 0
+                    self.reseeded += 1
                 continue
+            self.gated_run[pid] = 0
             mean, cov = kf_update(mean, cov, z, r)
             self.tracks[pid] = TrackState(mean, cov, t, t)
         self.coalesce(b["rig"])
