@@ -197,3 +197,16 @@ def test_the_tracker_gates_a_stray_measurement_but_restarts_a_lost_track(cell):
     b.bus.run_until(0.02 + 0.033 * 10 + 0.01)
     assert tracker.gated == 4 and tracker.reseeded == 1  # three in a row: the track was lost, it starts over there
     np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], there, atol=0.01)
+
+
+def test_a_stray_detection_is_not_published_three_agreeing_ones_are(cell):
+    b = Bench(cell, "tracker", "main")
+    x = np.array([0.4, 0.1, 0.3])
+    obs = _observation("left", BODY, x, 1e-4)
+    b.feed(0.02, "perception", "left", "observations", "cease/observations/v1", obs)  # a false positive, alone
+    for k in range(3):  # a part seen in three frames, a second later
+        b.feed(1.02 + 0.033 * k, "perception", "left", "observations", "cease/observations/v1", obs)
+    sces = b.published("sces", "cease/sces/v1", 1.2)
+    published = [m.stamp_ns * 1e-9 for m in sces if len(m.body["ids"])]
+    # from the third on (+ the 10 ms the tracker waits for the right rig)
+    assert published and min(published) == pytest.approx(1.02 + 0.066 + 0.01, abs=1e-3)

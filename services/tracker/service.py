@@ -32,6 +32,8 @@ class TrackerParams:
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is
     reseed_after: int = 3  # this many measurements of a part in a row outside its gate: the track is lost, restart
+    confirm_after: int = 3  # a part's first track is published once this many measurements agreed ...
+    confirm_within: float = 0.5  # ... within this long (s); else it starts over
     alpha_max: float = 20.0  # rad/s²: how fast a limb's angular velocity may change (the ω filter's process noise)
     r_p: float = 0.1
     r_o: float = 0.5
@@ -51,6 +53,7 @@ class Tracker:
         self.gated = 0  # measurements outside their track's gate
         self.gated_run: dict[int, int] = {}  # per part: measurements in a row outside the gate
         self.reseeded = 0
+        self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
         node.details["tracker"] = lambda: {"gated": self.gated, "reseeded": self.reseeded, "tracks": len(self.tracks)}
         self.depth = {rig: initial_safe_region(grids[rig], params.d_max) for rig in params.rigs}
         self.update = {
@@ -92,26 +95,40 @@ class Tracker:
                 raise ValueError(f"ids: unknown part id {pid}")
             if directions is not None and np.any(directions[k]):
                 self.observe_limb(pid, directions[k], float(b["direction_var"][k]), t)
-            track = self.tracks.get(pid)
-            if track is None:
-                self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
-                continue
-            mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
-            if t - track.last_seen > self.p.regate_after:
-                self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
-                continue
-            innovation = z - mean[:3]
-            if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
-                self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
-                self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
-                if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
-                    self.tracks[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), 0
-                    self.reseeded += 1
-                continue
-            self.gated_run[pid] = 0
+            self.measure(pid, z, r, t)
+        self.coalesce(b["rig"])
+
+    def measure(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> None:
+        """Fuse one measurement of part ``pid``: start, gate, restart or update its track. A part never confirmed is
+        tentative until ``confirm_after`` accepted measurements within ``confirm_within`` (a detector's stray false
+        positive must not become a person beside the arm); tentative tracks are not published."""
+        track = self.tracks.get(pid)
+        count, since = self.tentative.get(pid, (0, t))
+        if track is None or (count and t - since > self.p.confirm_within):
+            self.tracks[pid], self.tentative[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t)
+            return
+        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+        innovation = z - mean[:3]
+        if (
+            t - track.last_seen <= self.p.regate_after
+            and innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate
+        ):
+            self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
+            self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
+            if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
+                self.tracks[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), 0
+                self.reseeded += 1
+            return
+        self.gated_run[pid] = 0
+        if t - track.last_seen > self.p.regate_after:  # unmeasured too long: it starts again where it is seen
+            self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
+        else:
             mean, cov = kf_update(mean, cov, z, r)
             self.tracks[pid] = TrackState(mean, cov, t, t)
-        self.coalesce(b["rig"])
+        if count:
+            self.tentative[pid] = (count + 1, since)
+            if count + 1 >= self.p.confirm_after:
+                del self.tentative[pid]
 
     def coalesce(self, rig: str) -> None:
         """Publish once every rig has reported since the last SCEs, or ``coalesce_s`` after the first one did."""
@@ -157,8 +174,8 @@ class Tracker:
         self.plan = (msg.body["t0_ns"], msg.body["dt"], q)
 
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
-        """Tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
-        ids, out = sorted(self.tracks), []
+        """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
+        ids, out = sorted(set(self.tracks) - set(self.tentative)), []
         for pid in ids:
             tr = self.tracks[pid]
             mean, cov = kf_predict(tr.mean, tr.cov, max(now - tr.stamp, 0.0), self.p.a_max)
