@@ -141,6 +141,14 @@ class CollisionScene:
         return -1
 
 
+def reseed(seed: int) -> None:
+    """Restart OMPL's one random sequence at ``seed`` (OMPL does, though it logs that it may not): a run that plans
+    in line and with :attr:`PlannerParams.plan_checks` budgets then repeats exactly, whatever ran before it."""
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(max(int(seed), 1))
+    ou.setLogLevel(ou.LOG_WARN)
+
+
 def _budget(seconds: float, checks: int) -> ob.PlannerTerminationCondition:
     """Stop after ``seconds``, or — deterministic — after ``checks`` termination checks when that is > 0."""
     if checks <= 0:

@@ -22,7 +22,7 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.octree import OctreeParams
-from cease_model.planning import PlannerParams, path_motion, retreat_path
+from cease_model.planning import PlannerParams, path_motion, reseed, retreat_path
 from cease_model.trajectory import (
     JointLimits,
     SampledTrajectory,
@@ -67,8 +67,9 @@ class ArmPlanner:
         self.node, self.p, self.arm = node, params, arm
         paddings = (params.box_padding, params.self_padding)
         planner = params.planner
-        if not params.planning_thread and not planner.plan_checks:  # in line (lockstep): independent of CPU speed
+        if not params.planning_thread and not planner.plan_checks:  # in line (lockstep): a run repeats exactly
             planner = replace(planner, plan_checks=INLINE_CHECKS[0], simplify_checks=INLINE_CHECKS[1])
+            reseed(1)
         self.obstacles = Obstacles(arm, planner, params.octree, params.boxes, paddings)
         self.scene, self.tight_scene = self.obstacles.scenes
         self.checked_in = self.scene

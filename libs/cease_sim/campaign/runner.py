@@ -99,16 +99,10 @@ def run_all(jobs: list[Job], out: Path, workers: int, show: bool = True) -> list
         for job in jobs:
             done(job, run_job(job))
     else:
-        # job i always runs in process i mod workers, after the same jobs: OMPL draws from one random sequence per
-        # process, so this makes a campaign repeat exactly for the same command (``--jobs`` included)
-        pools = [ProcessPoolExecutor(1, mp_context=get_context("spawn")) for _ in range(workers)]
-        try:
-            futures = {pools[i % workers].submit(run_job, job): job for i, job in enumerate(jobs)}
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(run_job, job): job for job in jobs}
             for future in as_completed(futures):
                 done(futures[future], future.result())
-        finally:
-            for pool in pools:
-                pool.shutdown(cancel_futures=True)
     if show:
         sys.stderr.write("\n")
     return [results[job] for job in jobs]
