@@ -46,7 +46,7 @@ class StreamAges:
 class WatchdogParams:
     enabled: bool | None = None  # None: on when the cell has an arm planner
     cpe_threshold: float = 0.8
-    cpe_grace: float = 0.3
+    cpe_grace: float = 0.15
     resume_after: float = 0.5
     ages: StreamAges = field(default_factory=StreamAges)
 
