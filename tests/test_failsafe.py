@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from cease_cli.failsafe import measure_failsafe
 
-# measured here: kill ≤ 32 ms, hang ≤ 180 ms (README); the margin is for a loaded test machine
+# measured here: kill ≤ 67 ms, hang ≤ 92 ms (README, heartbeats); the margin is for a loaded test machine
 BOUND_MS = 400.0
 
 

@@ -28,6 +28,9 @@ TARGETS = (
     "sim_world/main",
 )
 CELL = ("arm_driver/main", *TARGETS)
+# the CPE gate off (a CPE never exceeds 1): what is timed is the stop for a dead or hung service, and stops for the
+# operators' hands (the handover's, every few seconds) would leave too little motion to time it against
+NO_CPE_GATE = "[services.arm_driver.params.watchdog]\ncpe_threshold = 1.0\n"
 
 
 def register(kinds: argparse._SubParsersAction) -> None:
@@ -50,7 +53,9 @@ class CellUnderTest:
 
         port = free_port()
         self.cell = f"failsafe{port}"
-        self.deploy = write_loopback_deploy(folder, self.cell, port, list(CELL), duration=3600.0, scenario=scenario)
+        self.deploy = write_loopback_deploy(
+            folder, self.cell, port, list(CELL), duration=3600.0, scenario=scenario, extra=NO_CPE_GATE
+        )
         self.log_path = folder / "launch.log"
         self.log = open(self.log_path, "w")  # noqa: SIM115 - closed in close()
         self.launcher = subprocess.Popen(

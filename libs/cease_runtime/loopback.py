@@ -28,9 +28,11 @@ def write_loopback_deploy(
     duration: float = 30.0,
     head: str = "sim",
     scenario: str = "exp2",
+    extra: str = "",
 ) -> Path:
     """``folder/deploy.toml`` running ``services`` (``"name/instance"``) on one host whose router listens on
-    ``127.0.0.1:port``; ``folder/client.json5`` is a client of it."""
+    ``127.0.0.1:port``, with the TOML ``extra`` at its end (e.g. service parameters); ``folder/client.json5`` is a
+    client of it."""
     for name, mode, side in (("router", "router", "listen"), ("client", "client", "connect")):
         conf = {
             "mode": mode,
@@ -52,7 +54,7 @@ def write_loopback_deploy(
         f"duration = {duration}\n{rigs}"
         f'[restart]\npolicy = "on-failure"\nmax_restarts = 3\nbackoff_s = 0.2\n'
         f'[[hosts]]\nname = "localhost"\nrouter = "router.json5"\nsession = "client.json5"\n'
-        f"services = [\n{listed}\n]\n"
+        f"services = [\n{listed}\n]\n{extra}"
     )
     return path
 
