@@ -96,17 +96,21 @@ def test_tracker_fuses_observations_and_loses_certainty_without_them(cell):
     assert b2.service.node.status.rejected == {"handler": 1} and not b2.service.tracks
 
 
-def test_scheduler_plans_both_rigs_from_hand_made_inputs(cell):
-    b = Bench(cell, "scheduler", "main")
+def _scheduler_inputs(b: Bench, cell: Cell) -> dict:
+    """Feed a free safe region and level-ish head angles for both rigs at 10 ms; returns SCEs of nobody."""
     grid = cell.grids["left"]
     region = {"depth": np.full(grid.size, 3.0), "reason": np.zeros(grid.size, np.uint8)}
     region["source"] = np.arange(grid.size, dtype=np.int32)
-    empty = {"ids": np.zeros(0, np.int32), **{k: np.zeros((0, 3)) for k in "xovw"}, "cov": np.zeros((0, 4, 3, 3))}
-    empty |= {"u": np.zeros(0), "radius": np.zeros(0), "cpe": np.zeros(0), "cpe_total": 0.0, "frame_stamp_ns": 0}
     for r in ("left", "right"):
         b.feed(0.01, "tracker", "main", f"safe_region/{r}", "cease/safe_region/v1", {"rig": r, **region})
         b.feed(0.01, "servo_driver", r, "head_angles", "cease/head_angles/v1", _angles(r, [0.0, 0.17]))
-    b.feed(0.01, "tracker", "main", "sces", "cease/sces/v1", empty)
+    empty = {"ids": np.zeros(0, np.int32), **{k: np.zeros((0, 3)) for k in "xovw"}, "cov": np.zeros((0, 4, 3, 3))}
+    return empty | {"u": np.zeros(0), "radius": np.zeros(0), "cpe": np.zeros(0), "cpe_total": 0.0, "frame_stamp_ns": 0}
+
+
+def test_scheduler_plans_both_rigs_from_hand_made_inputs(cell):
+    b = Bench(cell, "scheduler", "main")
+    b.feed(0.01, "tracker", "main", "sces", "cease/sces/v1", _scheduler_inputs(b, cell))
     plan = {"t0_ns": 0, "dt": 0.1, "q": np.repeat(Q[None], 11, axis=0)}
     b.feed(0.01, "arm_driver", "main", "arm_plan", "cease/arm_plan/v1", plan)
     out = b.published("vision_trajectory/*", "cease/vision_trajectory/v1", 0.25)
@@ -151,14 +155,7 @@ def test_tracker_publishes_when_every_rig_reported_or_after_the_coalescing_windo
 
 def test_the_scheduler_plans_on_new_sces_at_most_at_its_rate(cell):
     b = Bench(cell, "scheduler", "main")
-    grid = cell.grids["left"]
-    region = {"depth": np.full(grid.size, 3.0), "reason": np.zeros(grid.size, np.uint8)}
-    region["source"] = np.arange(grid.size, dtype=np.int32)
-    empty = {"ids": np.zeros(0, np.int32), **{k: np.zeros((0, 3)) for k in "xovw"}, "cov": np.zeros((0, 4, 3, 3))}
-    empty |= {"u": np.zeros(0), "radius": np.zeros(0), "cpe": np.zeros(0), "cpe_total": 0.0, "frame_stamp_ns": 0}
-    for r in ("left", "right"):
-        b.feed(0.01, "tracker", "main", f"safe_region/{r}", "cease/safe_region/v1", {"rig": r, **region})
-        b.feed(0.01, "servo_driver", r, "head_angles", "cease/head_angles/v1", _angles(r, [0.0, 0.17]))
+    empty = _scheduler_inputs(b, cell)
     b.feed(0.01, "arm_driver", "main", "arm_plan", "cease/arm_plan/v1", {"t0_ns": 0, "dt": 0.1, "q": Q[None]})
     for k in range(12):  # SCEs at 30 Hz from 0.02 s to 0.387 s
         b.feed(0.02 + k / 30, "tracker", "main", "sces", "cease/sces/v1", empty)

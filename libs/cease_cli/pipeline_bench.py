@@ -65,11 +65,10 @@ def run_pipeline(args: argparse.Namespace) -> int:
         procs = {c.label: c.proc.pid for c in [launcher.router, *launcher.children] if c.proc is not None}
         sub = launcher.session.declare_subscriber(f"cease/{deploy.cell}/**", on_sample)
         end = time.time() + 3.0 + args.duration
-        cpu0: dict[str, float] = {}
         while time.time() < end:
             launcher.announce_start()
             if not measuring.is_set() and time.time() > end - args.duration:
-                got0, cpu0, wall0 = frames_received(launcher.status(), deploy.cell), {}, time.monotonic()
+                got0, wall0 = frames_received(launcher.status(), deploy.cell), time.monotonic()
                 cpu0 = {k: cpu_seconds(p) for k, p in procs.items()}
                 measuring.set()
             time.sleep(0.2)

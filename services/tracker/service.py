@@ -107,12 +107,10 @@ class Tracker:
         if track is None or (count and t - since > self.p.confirm_within):
             self.tracks[pid], self.tentative[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t)
             return
+        stale = t - track.last_seen > self.p.regate_after  # unmeasured too long: it starts again where it is seen
         mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
         innovation = z - mean[:3]
-        if (
-            t - track.last_seen <= self.p.regate_after
-            and innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate
-        ):
+        if not stale and innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
             self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
             self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
             if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
@@ -120,7 +118,7 @@ class Tracker:
                 self.reseeded += 1
             return
         self.gated_run[pid] = 0
-        if t - track.last_seen > self.p.regate_after:  # unmeasured too long: it starts again where it is seen
+        if stale:
             self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
         else:
             mean, cov = kf_update(mean, cov, z, r)
