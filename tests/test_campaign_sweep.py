@@ -43,11 +43,16 @@ def test_score_and_ranking_follow_the_targets():
 
 
 def test_overrides_reach_the_coos_parameters_and_the_cell():
-    from cease_cell.description import DEFAULT_COOS
+    from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
 
     got = cell_overrides({"a_max": 3.0, "min_pixels": 25.0})
     assert got["coos_params"].a_max == 3.0 and got["coos_params"].r_p == DEFAULT_COOS.r_p
     assert got["min_pixels"] == 25 and isinstance(got["min_pixels"], int)
-    assert cell_overrides({}) == {}
+    assert cell_overrides({}) == {"ssm": CAMPAIGN_SSM}
+    ssm = cell_overrides({"ssm.a_h": 3.0})["ssm"]
+    assert ssm.a_h == 3.0 and ssm.directed and ssm.k_sigma == CAMPAIGN_SSM.k_sigma
+    assert cell_overrides({"ssm.off": 1.0})["ssm"] is None
     with pytest.raises(ValueError, match="unknown parameter 'nope'"):
         cell_overrides({"nope": 1.0})
+    with pytest.raises(ValueError, match="unknown parameter 'ssm.nope'"):
+        cell_overrides({"ssm.nope": 1.0})

@@ -1,5 +1,7 @@
 """Speed and separation monitoring (ISO/TS 15066 eq. 1) and the arm driver slowing for a close SCE."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from arm_helpers import sim_driver
@@ -51,11 +53,72 @@ def test_the_driver_slows_as_an_sce_closes_in(near):
     traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
     body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
     bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
-    scales = []
+    scales, speeds = [], []
     bus.every(0.05, lambda: scales.append(driver.k))
+    bus.every(0.01, lambda: speeds.append(driver.backend.reading().qd))
     bus.run_until(2.2)
     if near:
         assert min(scales) < 0.9 and driver.backend.reading().path_time < 2.1  # held back behind the clock
     else:
         assert min(scales) == 1.0 and driver.backend.reading().path_time == pytest.approx(2.2, abs=0.011)
-    assert np.all(np.abs(np.diff(scales)) <= P.rate * 0.05 + 1e-9)  # the scale changes smoothly
+    assert np.all(np.diff(scales) <= P.rate * 0.05 + 1e-9)  # the scale rises at the rate
+    assert np.abs(np.diff(speeds, axis=0)).max() / 0.01 <= 4.0 * 1.05  # and no joint accelerates past its limit
+
+
+def test_reach_distance_speeds_up_to_the_hand_speed():
+    from cease_model.ssm import reach_distance
+
+    assert reach_distance(0.0, 0.4, 5.0, 2.0) == pytest.approx(0.5 * 5.0 * 0.4**2)  # 2 m/s only at the end
+    assert reach_distance(0.0, 1.0, 5.0, 2.0) == pytest.approx(0.4 + 2.0 * 0.6)  # 0.4 s to 2 m/s, then steady
+    assert reach_distance(2.5, 0.4, 5.0, 2.0) == pytest.approx(1.0)  # already faster than the cap: steady
+
+
+def test_directed_speeds_are_the_closing_rates():
+    from cease_model.ssm import directed_speeds
+
+    caps = np.array([[0.0, 0, 0, 1, 0, 0, 0.1]])  # a link along x
+    x = np.array([[0.5, 1.0, 0.0], [0.5, -1.0, 0.0]])
+    v = np.array([[0.0, -1.0, 0.0], [0.3, -1.0, 0.0]])  # the first comes at 1 m/s, the second goes away
+    moved = caps + np.array([0, 0.02, 0, 0, 0.02, 0, 0])  # the link moves 2 cm toward +y in 10 ms: 2 m/s
+    d, v_h, v_r = directed_speeds(x, v, caps, moved, 0.01)
+    np.testing.assert_allclose(d, [0.9, 0.9])
+    np.testing.assert_allclose(v_h, [1.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(v_r, [2.0, 0.0], atol=1e-9)
+
+
+def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
+    from cease_model.ssm import directed_scale, reach_distance
+
+    p = replace(P, directed=True, a_h=5.0, k_sigma=2.0)
+    zero = np.zeros(1)
+    reach = reach_distance(0.0, p.t_r + 0.2, p.a_h, p.v_max) + p.c + p.z
+    assert directed_scale(np.array([reach - 0.01]), zero, zero, zero, zero, 0.2, p) == 0.0  # even moving away: stop
+    assert directed_scale(np.array([reach + 0.01]), zero, zero, zero, zero, 0.2, p) == 1.0  # not coming: no limit
+    half = reach + 0.5 * (p.t_r + 0.1)  # room for the arm to come at 0.5 m/s
+    assert directed_scale(np.array([half]), zero, np.ones(1), zero, zero, 0.2, p) == pytest.approx(0.5)
+    assert directed_scale(np.array([half]), zero, np.ones(1), np.full(1, 0.1), zero, 0.2, p) < 0.5  # uncertain
+    assert directed_scale(np.array([half]), np.ones(1), np.ones(1), zero, zero, 0.2, p) == 0.0  # coming at 1 m/s
+    assert directed_scale(np.zeros(0), zero[:0], zero[:0], zero[:0], zero[:0], 0.2, p) == 1.0
+
+
+@pytest.mark.parametrize("coming", [False, True])
+def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
+    bus = LockstepTransport()
+    p = replace(P, directed=True)
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=p))
+    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    hand = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m from the nearest link
+    sces = {"ids": np.zeros(1, np.int32), **{k: np.zeros((1, 3)) for k in "ow"}, "x": hand[None]}
+    sces |= {"v": np.array([[0.0, 0.0, -1.5 if coming else 0.0]]), "cov": np.tile(1e-4 * np.eye(3), (1, 4, 1, 1))}
+    sces |= {"u": np.ones(1), "radius": np.full(1, 0.05), "cpe": np.zeros(1), "cpe_total": 0.0, "frame_stamp_ns": 0}
+    bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
+    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    scales = []
+    bus.every(0.05, lambda: scales.append(driver.k))
+    bus.run_until(2.2)
+    if coming:  # 1.5 m/s toward the arm 0.75 m away: the arm slows to less than half its speed
+        assert min(scales) < 0.5
+    else:  # a still hand 0.75 m away: the arm hardly slows (it could still start toward the arm at a_h)
+        assert min(scales) > 0.8

@@ -17,12 +17,16 @@ from cease_model.cell import RIG_PAN_LIMITS, RIG_TILT_LIMITS
 from cease_model.coos import CoosParams
 from cease_model.parts import DEFAULT_PARTS, Part, part_table
 from cease_model.rig import RigGeometry
+from cease_model.ssm import SsmParams
 from cease_model.trajectory import ArmTrajectory, JointLimits
 
 # the method's parameters a cell starts from: DESIGN.md §9 with issue 15's detection probability and revisit time
 # (`cease experiment sweep --campaign-seed 0 --n 5`), then a_max and r_p by the sweep on training campaign scenes
 # 0–19 (`--campaign-seed 0 --n 10`, then 10 …19; README "Tuning"); one source for the tracker and the scheduler
 DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.1, p_detect=0.6, revisit_tau=1.5)
+
+# speed and separation monitoring in the campaign's cell (None: off)
+CAMPAIGN_SSM: SsmParams | None = SsmParams(rate=2.0, directed=True, a_h=2.0, k_sigma=1.0)
 
 # the arm near people: half the JAKA Zu7's joint speed and a moderate acceleration (cobot speed for shared work)
 DEFAULT_ARM_SPEED = 1.57

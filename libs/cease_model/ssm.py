@@ -3,6 +3,12 @@ allows, from the distance between the arm and the nearest SCE envelope.
 
 Eq. (1) of ISO/TS 15066 with a constant-deceleration stop (stopping distance ``v_r T_s / 2``):
 ``S_p = v_h (T_r + T_s) + v_r T_r + v_r T_s / 2 + C + Z_d + Z_r``.
+
+Two forms: the standard's default (one ``v_h`` = 1.6 m/s for everyone, the fastest link point as ``v_r``), and the
+*directed* form the standard allows when the person's speed is monitored: per tracked part, ``v_h`` its speed toward
+the arm (tracked, plus ``k_σ`` standard deviations) which may still rise at ``a_h`` up to EN ISO 13855's 2 m/s within
+``T_r + T_s``, ``v_r`` the arm's speed toward that part, ``Z_d`` grown by ``k_σ`` position standard deviations, and
+``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset.
 """
 
 from __future__ import annotations
@@ -24,7 +30,13 @@ class SsmParams:
     t_s: float = 0.3
     c: float = 0.05
     z: float = 0.05
-    rate: float = 0.5  # 1/s: how fast the speed scale may change (keeps the added acceleration small)
+    rate: float = 0.5  # 1/s: how fast the speed scale may rise again (within the joints' limits; it falls as fast
+    # as they allow)
+    onset: float = 0.05  # s: from the decision to the brake acting (directed form: T_s = onset + the present stop)
+    directed: bool = False  # v_h and v_r per tracked part, toward each other (module docstring)
+    a_h: float = 5.0  # m/s²: how fast a part may speed up toward the arm (directed form)
+    v_max: float = 2.0  # m/s: the fastest a hand moves (EN ISO 13855), where the speed-up ends
+    k_sigma: float = 2.0  # standard deviations of the tracked position and speed added to them (directed form)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
@@ -50,3 +62,39 @@ def separation(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> float:
     if len(x) == 0:
         return float("inf")
     return float(np.min(capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)))
+
+
+def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:
+    """How far (m) a part moving toward the arm at ``v0`` may come in ``t``: speeding up at ``a_h`` to ``v_max``
+    (at ``v0`` throughout when already faster) — the ``v_h (T_r + T_s)`` of eq. 1 for a monitored, accelerating part."""
+    v0 = np.asarray(v0, float)
+    t1 = np.clip((v_max - v0) / a_h, 0.0, t)
+    return v0 * t + 0.5 * a_h * t1**2 + a_h * t1 * (t - t1)
+
+
+def directed_speeds(
+    x: np.ndarray, v: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per part ``(K,)``: clearance of its centre to the arm's capsules ``(C, 7)``, its speed toward the arm (from its
+    velocity ``v``) and the arm's toward it (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each
+    motion alone closes the clearance."""
+    x, v = np.asarray(x, float), np.asarray(v, float)
+    d = capsule_clearance(x, caps[None])
+    v_h = (d - capsule_clearance(x + v * dt, caps[None])) / dt
+    v_r = (d - capsule_clearance(x, caps_next[None])) / dt
+    return d, np.maximum(v_h, 0.0), np.maximum(v_r, 0.0)
+
+
+def directed_scale(
+    d: np.ndarray, v_h: np.ndarray, v_r: np.ndarray, sigma_x: np.ndarray, sigma_v: np.ndarray, t_s: float, p: SsmParams
+) -> float:
+    """The speed scale that keeps every part's separation ``d`` (clearance minus its envelope radius) protective,
+    eq. 1 in the directed form with the arm's present stopping time ``t_s``: 0 where a part is closer than it may
+    come while the arm stops (``S_h + C + Z``), else ``min(1, allowed v_r / v_r)`` over the parts."""
+    if len(d) == 0:
+        return 1.0
+    s_h = reach_distance(np.asarray(v_h) + p.k_sigma * np.asarray(sigma_v), p.t_r + t_s, p.a_h, p.v_max)
+    room = np.asarray(d) - s_h - p.c - p.z - p.k_sigma * np.asarray(sigma_x)
+    allowed = np.maximum(room, 0.0) / (p.t_r + 0.5 * t_s)
+    scale = np.where(np.asarray(v_r) > 1e-9, allowed / np.maximum(v_r, 1e-9), 1.0)
+    return float(np.min(np.where(room <= 0.0, 0.0, np.minimum(scale, 1.0))))

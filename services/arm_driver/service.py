@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import SsmParams, separation, speed_scale
+from cease_model.ssm import SsmParams, directed_scale, directed_speeds, separation, speed_scale
 from cease_model.trajectory import SampledTrajectory
 from cease_runtime.bus import Message, Node, QoS
 
@@ -57,7 +57,7 @@ class ArmDriver:
         self.reason = "start" if params.task is None else ""
         self.refused: tuple[int, str] = (0, "")
         self.k = 1.0  # the speed scale (1 without SSM)
-        self.sces = (np.zeros((0, 3)), np.zeros(0))
+        self.sces: tuple[np.ndarray, ...] = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
@@ -77,10 +77,13 @@ class ArmDriver:
         self.backend.close()
 
     def on_sces(self, msg: Message) -> None:
-        x, radius = msg.body["x"], msg.body["radius"]
-        if len(x) != len(radius):
-            raise ValueError(f"radius: {len(radius)} radii for {len(x)} SCEs")
-        self.sces = (x, radius)
+        """Keep each SCE's centre, velocity, radius and position and speed standard deviations (SSM's input)."""
+        b = msg.body
+        for name in ("v", "radius", "cov"):
+            if len(b[name]) != len(b["x"]):
+                raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
+        sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
+        self.sces = (b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -169,16 +172,24 @@ class ArmDriver:
         self.mode, self.reason = "braking", reason
 
     def speed_scale(self, dt: float) -> float:
-        """Speed and separation monitoring: the scale the nearest SCE envelope allows, reached at ``rate``."""
-        p = self.p.ssm
-        q = self.backend.reading().q
-        caps = self.arm.capsules_at(q)
-        ahead = self.arm.capsules_at(self.backend.ahead(dt, 1)[1])
-        moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
-        speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-        x, radius = self.sces
-        target = speed_scale(separation(x, radius, caps), speed, p)
-        return float(np.clip(target, self.k - p.rate * dt, self.k + p.rate * dt))
+        """Speed and separation monitoring: the scale the SCE envelopes allow (:mod:`cease_model.ssm`, standard or
+        directed form), changing as fast as the joints' accelerations allow (rising at most at ``rate``)."""
+        p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
+        path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
+        q_next, speed, curve = path[1], np.abs(path[1] - r.q) / dt, np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
+        caps, ahead = self.arm.capsules_at(r.q), self.arm.capsules_at(q_next)
+        x, v, radius, sigma_x, sigma_v = self.sces
+        if p.directed:
+            t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
+            d, v_h, v_r = directed_speeds(x, v, caps, ahead, dt)
+            target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
+        else:
+            moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
+            speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
+            target = speed_scale(separation(x, radius, caps), speed, p)
+        spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
+        change = float(np.min(spare / np.maximum(speed, 1e-9))) * dt
+        return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))
 
     def check_backend(self) -> None:
         """The backend's own faults (connection, stale status, emergency stop) stop the arm until they clear."""

@@ -30,17 +30,25 @@ class Job:
 
 def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
-    fields replaced, and the ``Cell`` fields (cast to their type); an unknown name raises ``ValueError``."""
-    from cease_cell.description import DEFAULT_COOS
+    fields replaced, ``ssm`` from the campaign's :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>``
+    replaced (``ssm.off=1``: none), and the ``Cell`` fields (cast to their type); an unknown name raises
+    ``ValueError``."""
+    from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
+    from cease_model.ssm import SsmParams
 
     from ..cell import Cell
 
-    coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
-    unknown = [k for k in params if k not in coos and k not in cell]
+    coos, cell, ssm = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__, SsmParams.__dataclass_fields__
+    mine = {k[4:]: v for k, v in params.items() if k.startswith("ssm.")}
+    unknown = [k for k in params if not k.startswith("ssm.") and k not in coos and k not in cell]
+    unknown += [f"ssm.{k}" for k in mine if k not in ssm and k != "off"]
     if unknown:
         raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
+    base = CAMPAIGN_SSM or SsmParams(directed=True)
+    ssm_set = {k: type(getattr(base, k))(v) for k, v in mine.items() if k != "off"}
+    out["ssm"] = None if mine.get("off") else replace(base, **ssm_set) if mine else CAMPAIGN_SSM
     wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
