@@ -41,9 +41,11 @@ def watched(a: Assembly, params: ArmDriverParams) -> Watched | None:
     if a.planner:
         streams.append(Stream("arm_planner", "main", "status", "cease/planner_status/v1", ages.planner_status))
     if a.heartbeat_hz:  # a hung service: its thread stops turning long before a 10 Hz stream looks old
+        learned = {r.name for r in a.cell.rigs if r.detector.name != "labels"}  # a network per frame: longer handlers
         for name in a.required():
             service, inst = name.split("/")
-            streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", ages.heartbeat))
+            age = ages.heartbeat_detector if service == "perception" and inst in learned else ages.heartbeat
+            streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", age))
     return Watched(tuple(streams), a.required())
 
 

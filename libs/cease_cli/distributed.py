@@ -12,7 +12,7 @@ from cease_model.policies import POLICY_NAMES
 from cease_runtime.resources import data_dir
 
 DEPLOY_DIR = data_dir("deploy")
-HEARTBEAT_HZ = 50.0  # every service on Zenoh; the arm's watchdog stops on a heartbeat ≥ 4 periods old
+HEARTBEAT_HZ = 100.0  # every service on Zenoh; the arm's watchdog stops on a heartbeat 60 ms old
 
 
 def register(sub: argparse._SubParsersAction) -> None:

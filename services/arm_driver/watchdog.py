@@ -31,15 +31,17 @@ class Stream:
 class StreamAges:
     """The largest ages (s) of the watched streams: a 10 Hz stream may miss one period and a half, a 30 Hz one four
     frames (perception drops frames on a busy machine), the 50 Hz head angles five; each below the 200 ms a stop must
-    take at most. A service's 50 Hz heartbeat (on Zenoh) four periods: a hang is a stop within 80 ms + one control
-    period of the driver."""
+    take at most. A service's 100 Hz heartbeat (on Zenoh) six periods: a hang is a stop within 60 ms + one control
+    period of the driver, and a handler may take 50 ms; perception with a learned detector (40–65 ms a frame on two
+    shared cores) gets 120 ms."""
 
     sces: float = 0.18
     vision_trajectory: float = 0.18
     planner_status: float = 0.18
     observations: float = 0.15
     head_angles: float = 0.1
-    heartbeat: float = 0.08
+    heartbeat: float = 0.06
+    heartbeat_detector: float = 0.12
 
 
 @dataclass(frozen=True)
