@@ -136,3 +136,14 @@ def test_the_driver_refuses_a_trajectory_that_starts_elsewhere():
     bus.run_until(0.5)
     assert driver.trajectory_id == 0 and driver.node.status.rejected["handler"] == 1
     np.testing.assert_allclose(driver.q, START)
+
+
+def test_in_line_planning_repeats_exactly_whatever_planned_before():
+    """The lockstep planner plans with budgets in termination checks from OMPL's sequence restarted at its seed: a
+    run is the same alone or after others (as a scene is alone or in a campaign)."""
+    obstacle = _blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
+    alone, planner, _ = _run(obstacle, 3.0)
+    assert planner.counts["replans"] >= 1
+    _run(_blob(ARM.tcp_positions(0.3 * START + 0.7 * GOAL)[0], seed=1), 3.0)  # other plans draw from OMPL meanwhile
+    again, _, _ = _run(obstacle, 3.0)
+    np.testing.assert_array_equal(np.array([q for _, q, _ in again.q]), np.array([q for _, q, _ in alone.q]))

@@ -1,7 +1,9 @@
 import numpy as np
 import pytest
 
+from cease_model import planning
 from cease_model.arm import load_jaka_zu7
+from cease_model.link_kernels import broad_phase, configurations_broad_phase
 from cease_model.octree import OccupancyMap
 from cease_model.planning import CollisionScene, PlannerParams, plan_path
 from cease_model.trajectory import densify
@@ -12,11 +14,11 @@ GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
 TABLE = np.array([[-0.4, -1.0, -0.05, 0.8, 1.0, 0.0]])
 
 
-def _scene_with_blob(centre, n=1500, spread=0.03, seed=0):
+def _scene_with_blob(centre, n=1500, spread=0.03, seed=0, params=None):
     rng = np.random.default_rng(seed)
     m = OccupancyMap()
     m.insert(np.array([0.0, 0.45, 0.9]), np.asarray(centre) + rng.normal(0, spread, (n, 3)), 0.0)
-    scene = CollisionScene(ARM)
+    scene = CollisionScene(ARM, params or PlannerParams())
     data, _ = m.octomap_binary()
     scene.set_map(data, 0.02, m.occupied_centres())
     scene.set_boxes(TABLE)
@@ -83,3 +85,56 @@ def test_sce_shapes_must_agree(field):
     args[field] = args[field][:1]
     with pytest.raises(ValueError, match=f"^{field}:"):
         scene.set_sces(**args)
+
+
+def _scene_with_blob_and_hand():
+    scene = _scene_with_blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
+    cov = np.zeros((1, 4, 3, 3))
+    cov[0, 0] = np.eye(3) * 0.01**2
+    scene.set_sces(ARM.tcp_positions(0.3 * START + 0.7 * GOAL), np.array([0.05]), cov, np.array([0.9]))
+    return scene
+
+
+def test_batched_checks_agree_with_one_configuration_at_a_time():
+    scene = _scene_with_blob_and_hand()
+    rng = np.random.default_rng(2)
+    q = 0.5 * (START + GOAL) + rng.normal(0, 0.3, (200, 6))
+    one = np.array([scene.collides_one(x) for x in q])
+    assert 0 < one.sum() < len(q)
+    np.testing.assert_array_equal(scene.collides(q), one)
+    for n in range(0, len(q), 7):  # every first hit of a sequence, whichever comes first: a sphere or FCL's
+        expected = int(np.argmax(one[n:])) if one[n:].any() else -1
+        assert scene.first_collision(q[n:]) == expected
+    assert scene.first_collision(q[~one]) == -1 and scene.first_collision(np.zeros((0, 6))) == -1
+
+
+def test_compiled_flags_equal_the_broad_phase_of_each_configuration():
+    scene = _scene_with_blob_and_hand()
+    q = np.ascontiguousarray(densify(np.stack([START, GOAL]), 0.05))
+    m = scene._occupied
+    grid = (scene.spheres, m.points, m.reach, m.lo, m.block, m.dims, m.starts, scene._boxes, scene.p.padding)
+    caps, flags = configurations_broad_phase(q, scene.links, *ARM.chain, *grid, False)
+    for n, x in enumerate(q):
+        one = ARM.capsules_at(x)[scene.links]
+        np.testing.assert_array_equal(caps[n], one)
+        np.testing.assert_array_equal(flags[n], broad_phase(one, *grid))
+    first = int(np.flatnonzero(flags.any(axis=1))[0])
+    _, stopped = configurations_broad_phase(q, scene.links, *ARM.chain, *grid, True)
+    assert len(stopped) == first + 1  # with stop: up to the first flagged configuration
+
+
+def test_batched_motion_checks_give_ompls_own_paths(monkeypatch):
+    """The batched motion validator answers as OMPL's discrete one from the same states: the same paths and the
+    same number of checked configurations under the deterministic budgets."""
+    params = PlannerParams(plan_checks=120, simplify_checks=40)
+    results = []
+    for ompls in (False, True):
+        if ompls:  # OMPL's default (DiscreteMotionValidator), which checks state by state through the callback
+            monkeypatch.setattr(planning, "_MotionValidator", lambda info, scene: info.getMotionValidator())
+        scene = _scene_with_blob(ARM.tcp_positions(0.5 * (START + GOAL))[0], params=params)
+        planning.reseed(1)
+        results.append((plan_path(scene, START, GOAL), scene.checks))
+    (batched, n_batched), (ompl, n_ompl) = results
+    assert batched is not None and len(batched) > 2
+    np.testing.assert_array_equal(batched, ompl)
+    assert n_batched == n_ompl

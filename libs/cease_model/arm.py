@@ -53,6 +53,9 @@ class ArmModel:
         self._trans0 = np.stack([np.array(m.translation) for m in self.model.jointPlacements])
         self._parents = np.array(self.model.parents, np.int64)
         self._cap_joint = np.array([c.joint for c in self.capsules], np.int64)
+        # the chain as the compiled kernels take it (``link_kernels.chain_capsules`` after ``q``)
+        chain = (self._rot0, self._trans0, self._parents, self._cap_joint, self._cap_a, self._cap_b, self.radii)
+        self.chain = tuple(np.ascontiguousarray(x) for x in chain)
 
     @staticmethod
     def _capsule(obj: pin.GeometryObject) -> CapsuleSpec:
@@ -105,16 +108,7 @@ class ArmModel:
 
     def capsules_at(self, q: np.ndarray) -> np.ndarray:
         """Link capsules ``(C, 7)`` of one configuration, unchecked (the planner's hot path; see ``link_kernels``)."""
-        return chain_capsules(
-            np.asarray(q, float),
-            self._rot0,
-            self._trans0,
-            self._parents,
-            self._cap_joint,
-            self._cap_a,
-            self._cap_b,
-            self.radii,
-        )
+        return chain_capsules(np.asarray(q, float), *self.chain)
 
     def tcp_positions(self, q: np.ndarray) -> np.ndarray:
         """End-effector (``tcp`` frame) positions ``(N, 3)``."""

@@ -7,6 +7,8 @@ boxes (the table) are excluded from the octree and checked as boxes.
 
 from __future__ import annotations
 
+import functools
+from collections import deque
 from dataclasses import dataclass
 
 import fcl
@@ -17,7 +19,7 @@ from ompl import util as ou
 
 from .arm import ArmModel
 from .geometry import capsule_clearance
-from .link_kernels import PointIndex, broad_phase, capsule_frame
+from .link_kernels import PointIndex, capsule_frame, configurations_broad_phase
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -36,7 +38,7 @@ class PlannerParams:
     first_joint: int = 2
     plan_time: float = 0.12  # s for RRTConnect (a planning check must stay within the watchdog's heartbeat age)
     simplify_time: float = 0.03  # s for the path simplifier
-    # > 0: the budgets in OMPL termination checks instead of seconds (about what the times allow here), so that a
+    # > 0: the budgets in OMPL termination checks instead of seconds (what the times allowed before issue 16), so a
     # run does not depend on the machine's speed — what the in-line planner of a lockstep run uses
     plan_checks: int = 0
     simplify_checks: int = 0
@@ -49,7 +51,8 @@ class CollisionScene:
     """What the arm must not touch: the octree of what was seen, SCE envelopes (spheres) and known boxes.
 
     FCL decides every contact with the octree and the boxes; a compiled broad phase first drops the capsules that
-    are provably clear (no occupied cell centre within radius + padding + half a cell diagonal, no box overlap).
+    are provably clear (no occupied cell centre within radius + padding + half a cell diagonal, no box overlap),
+    for a whole sequence of configurations per call (FCL then takes the flagged ones in order).
     """
 
     def __init__(self, arm: ArmModel, params: PlannerParams = PlannerParams()) -> None:
@@ -112,33 +115,77 @@ class CollisionScene:
         obj.setTransform(fcl.Transform(*capsule_frame(cap)))
         return any(fcl.collide(obj, other, self._request, fcl.CollisionResult()) for other in others)
 
-    def collides_one(self, q: np.ndarray) -> bool:
-        """Whether a checked link of configuration ``q`` touches an SCE envelope, the map or a box."""
-        self.checks += 1
-        caps = self.arm.capsules_at(q)[self.links]
-        m = self._occupied
-        flags = broad_phase(
-            caps, self.spheres, m.points, m.reach, m.lo, m.block, m.dims, m.starts, self._boxes, self.p.padding
-        )
+    def _broad(self, q: np.ndarray, stop: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Capsules and broad-phase flags of configurations ``q`` in one compiled call (with ``stop``: up to the
+        first flagged one)."""
+        a, m = self.arm, self._occupied
+        caps, flags = configurations_broad_phase(
+            q, self.links, *a.chain, self.spheres, m.points, m.reach, m.lo, m.block, m.dims, m.starts, self._boxes,
+            self.p.padding, stop,
+        )  # fmt: skip
+        self.checks += len(flags)
+        return caps, flags
+
+    def _hit(self, caps: np.ndarray, flags: np.ndarray) -> bool:
+        """Whether one configuration's flagged capsules ``(L, 7)`` touch: a sphere, or what FCL finds."""
         if flags[0] < 0:
             return True
-        for k, flag in enumerate(flags.tolist()):
-            if flag and self._fcl_hit(
+        return any(
+            flag
+            and self._fcl_hit(
                 k, caps[k], ([self._octree] if flag & 1 else []) + (self._box_objects if flag & 2 else [])
-            ):
-                return True
-        return False
+            )
+            for k, flag in enumerate(flags.tolist())
+        )
+
+    def collides_one(self, q: np.ndarray) -> bool:
+        """Whether a checked link of configuration ``q`` touches an SCE envelope, the map or a box."""
+        return self.first_collision(np.asarray(q)[None]) == 0
 
     def collides(self, q: np.ndarray) -> np.ndarray:
         """Per configuration of ``q`` ``(N, nq)``: :meth:`collides_one`."""
-        return np.array([self.collides_one(x) for x in np.atleast_2d(q)], bool)
+        caps, flags = self._broad(np.ascontiguousarray(np.atleast_2d(q), float), False)
+        return np.array([bool(f.any()) and self._hit(c, f) for c, f in zip(caps, flags, strict=True)], bool)
 
     def first_collision(self, q: np.ndarray) -> int:
         """Index of the first colliding configuration of a sequence, or −1 (stops at the first hit)."""
-        for n, x in enumerate(np.atleast_2d(q)):
-            if self.collides_one(x):
-                return n
+        q = np.ascontiguousarray(np.atleast_2d(q), float)
+        done = 0
+        while done < len(q):
+            caps, flags = self._broad(q[done:], True)
+            done += len(flags)
+            if flags[-1].any() and self._hit(caps[-1], flags[-1]):
+                return done - 1
         return -1
+
+
+@functools.cache
+def _motion_order(segments: int) -> np.ndarray:
+    """Where OMPL's discrete motion check looks between a motion's ends, in its order: the middle state, then the
+    middles of the halves, and so on (fractions of the motion)."""
+    order, queue = [], deque([(1, segments - 1)] if segments >= 2 else [])
+    while queue:
+        lo, hi = queue.popleft()
+        mid = (lo + hi) // 2
+        order.append(mid)
+        queue.extend(([(lo, mid - 1)] if lo < mid else []) + ([(mid + 1, hi)] if hi > mid else []))
+    return np.array(order, float) / segments
+
+
+class _MotionValidator(ob.MotionValidator):
+    """OMPL's discrete motion check (the end state, then the states between at the space's longest valid segment
+    in bisection order), with the states checked in batches instead of one Python call each: the same answers
+    from the same states at a fraction of the cost."""
+
+    def __init__(self, info: ob.SpaceInformation, scene: CollisionScene) -> None:
+        super().__init__(info)
+        self.space, self.scene, self.n = info.getStateSpace(), scene, scene.arm.nq
+
+    def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 - OMPL's name
+        a = np.array([s1[j] for j in range(self.n)])
+        b = np.array([s2[j] for j in range(self.n)])
+        between = a + (b - a) * _motion_order(self.space.validSegmentCount(s1, s2))[:, None]
+        return self.scene.first_collision(np.vstack([b[None], between])) < 0
 
 
 def reseed(seed: int) -> None:
@@ -181,6 +228,8 @@ def plan_path(scene: CollisionScene, start: np.ndarray, goal: np.ndarray) -> np.
     setup.setStateValidityChecker(valid)
     info = setup.getSpaceInformation()
     info.setStateValidityCheckingResolution(p.resolution / space.getMaximumExtent())
+    motions = _MotionValidator(info, scene)  # held here too while OMPL uses it
+    info.setMotionValidator(motions)
     planner = og.RRTConnect(info)
     planner.setRange(p.rrt_range)
     setup.setPlanner(planner)

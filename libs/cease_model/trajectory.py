@@ -18,8 +18,9 @@ from .checks import as_finite
 
 
 @functools.cache
-def _toppra() -> ModuleType:
-    """``toppra``, imported on first use (it pulls in matplotlib: ~1 s a process that never plans need not pay)."""
+def load_toppra() -> ModuleType:
+    """``toppra``, imported on first use (it pulls in matplotlib: ~1 s a process that never plans need not pay; the
+    planner service loads it when it starts, so that its first replan does not wait for it)."""
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -148,7 +149,7 @@ def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: floa
     dense, arc = dense[keep], arc[keep]
     if len(dense) < 2:
         return hold(path[-1], t0, dt)
-    toppra = _toppra()
+    toppra = load_toppra()
     spline = toppra.SplineInterpolator(arc, dense)
     v_max, a_max = TOPP_LIMIT_SHARE * limits.velocity, TOPP_LIMIT_SHARE * limits.acceleration
     vel = np.stack([-v_max, v_max], axis=-1)

@@ -11,7 +11,7 @@ from cease_model.depth_processing import back_project, self_filter_mask, voxel_d
 from cease_model.octree import OccupancyMap
 from cease_model.planning import CollisionScene, drop_known_points, path_motion
 from cease_model.raycast import render_depth
-from cease_model.trajectory import densify
+from cease_model.trajectory import densify, load_toppra
 from services.arm_planner.service import ArmPlannerParams
 
 from .avoidance import POSITIONS, avoidance_scenario
@@ -30,6 +30,7 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
     w0, goal = base.arm.waypoints[0], base.arm.waypoints[-1]
     cloud_ms, insert_ms, export_ms, plan_ms, points = [], [], [], [], []
     failures = blocked = 0
+    load_toppra()  # as the planner service does when it starts
     for position, fraction in POSITIONS.items():
         for trial in range(trials):
             scenario, hand = avoidance_scenario(
@@ -72,7 +73,8 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
 
     def stats(values: list[float]) -> dict:
         a = np.array(values)
-        return {"p50": round(float(np.median(a)), 2), "p95": round(float(np.percentile(a, 95)), 2), "n": len(a)}
+        p50, p95, top = (round(float(x), 2) for x in (np.median(a), np.percentile(a, 95), a.max()))
+        return {"p50": p50, "p95": p95, "max": top, "n": len(a)}
 
     return {
         "replan_ms": stats(plan_ms),

@@ -28,6 +28,7 @@ from cease_model.trajectory import (
     SampledTrajectory,
     brake_along,
     hold,
+    load_toppra,
     min_jerk_segment,
     time_parameterize,
 )
@@ -37,7 +38,9 @@ from .obstacles import Obstacles
 
 log = logging.getLogger("cease.arm_planner")
 
-INLINE_CHECKS = (120, 40)  # the in-line planner's budgets in termination checks (≈ 1 ms each here)
+# the in-line planner's budgets in termination checks (≈ 1 ms each when chosen; kept when issue 16 made the
+# checks faster, so that lockstep runs plan as they did)
+INLINE_CHECKS = (120, 40)
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,7 @@ class ArmPlanner:
         if not params.planning_thread and not planner.plan_checks:  # in line (lockstep): a run repeats exactly
             planner = replace(planner, plan_checks=INLINE_CHECKS[0], simplify_checks=INLINE_CHECKS[1])
             reseed(1)
+        load_toppra()  # here, not in the first replan
         self.obstacles = Obstacles(arm, planner, params.octree, params.boxes, paddings)
         self.scene, self.tight_scene = self.obstacles.scenes
         self.checked_in = self.scene
