@@ -14,6 +14,8 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     report = run_campaign(tmp_path, 10000, 1, ["static"], 2.0, jobs=1, show=False)
     data = json.loads((tmp_path / "campaign.json").read_text())
     assert data["scenes"] == 1 and data["split"] == "evaluation" and data["duration_s"] == 2.0
+    assert data["cell"]["ssm"]["directed"] and data["cell"]["coos"]["a_max"] == 2.0  # what the cell ran with
+    assert data["cell"]["octree_decay_s"] == 3.0
     p = data["policies"]["static"]
     assert isinstance(p["contacts_moving"], int) and isinstance(p["contacts_stopped"], int)
     assert isinstance(p["contact_moving_s"], float) and len(p["min_separation_m"]) == 1

@@ -20,10 +20,17 @@ def run_campaign(
 ) -> dict[str, Any]:
     """Scenes ``seed … seed + n − 1`` into ``out/scenes``, each run with ``policies`` and once with nobody; writes
     ``campaign.json``, ``runs.csv``, ``summary.csv``, ``table.txt`` and the figures into ``out``; returns the report."""
+    from dataclasses import asdict
+
+    from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
+    from cease_model.octree import OctreeParams
+
     from . import plots, report
 
     seeds = range(seed, seed + n)
     info = {"seeds": [seeds.start, seeds[-1]], "split": split(seeds), "duration_s": duration, "jobs": jobs}
+    ssm = None if CAMPAIGN_SSM is None else asdict(CAMPAIGN_SSM)  # what the cell ran with, reported with the result
+    info["cell"] = {"coos": asdict(DEFAULT_COOS), "ssm": ssm, "octree_decay_s": OctreeParams().decay_s}
     scenes = [write_scene(out, s, duration) for s in seeds]
     work = [Job(s["seed"], p, s["file"], duration) for s in scenes for p in (REFERENCE, *policies)]
     runs = run_all(work, out, jobs, show)
