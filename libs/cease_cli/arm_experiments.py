@@ -31,7 +31,7 @@ def register(kinds: argparse._SubParsersAction) -> None:
     sc.add_argument("--policy", default="cease", choices=POLICY_NAMES)
     sc.add_argument("--seed", type=int, default=0)
     sc.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the scenario's)")
-    sc.add_argument("--ssm", action="store_true", help="speed and separation monitoring on the arm driver")
+    sc.add_argument("--ssm", action="store_true", help="directed speed and separation monitoring (the campaign's)")
     sc.add_argument("--out", type=Path, default=Path("out"))
     sc.add_argument("--perfect-detector", action="store_true", help="labels without the detector error model")
     sc.set_defaults(run=run_scenario_command)
@@ -39,12 +39,13 @@ def register(kinds: argparse._SubParsersAction) -> None:
 
 def _run_arm(scenario, policy: str, seed: int, duration: float, ssm: bool = False, perfect: bool = False):
     """One planner run on the lockstep bus; returns the contact metric and the planner's status."""
+    from cease_cell.description import CAMPAIGN_SSM
     from cease_model.ssm import SsmParams
     from cease_sim.avoidance import ContactMetric
     from cease_sim.cell import Cell
     from cease_sim.coverage import run_lockstep
 
-    ssm_params = SsmParams() if ssm else None
+    ssm_params = (CAMPAIGN_SSM or SsmParams(directed=True)) if ssm else None
     cell = Cell(scenario, policy=policy, seed=seed, planner=True, ssm=ssm_params, error_model=not perfect)
     run = run_lockstep(cell, duration, {"contact": lambda node: ContactMetric(node, scenario, cell.arm)})
     return run.observers["contact"], run.status
