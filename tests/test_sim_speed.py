@@ -126,15 +126,18 @@ def _brute_box(cam, rot, origin, box):
     return np.where(z > 10.0, 0.0, z).astype(np.float32), z <= 10.0  # depth, hit (depth 0 inside the box)
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(12))
 def test_boxes_render_as_on_every_pixel(seed):
-    """Only the pixels of a box's corner rectangle are tested: the same image as testing them all, for boxes in front
-    of the camera, partly behind it and around it."""
+    """Only the pixels of a box's image's rows are tested: the same image as testing them all, for boxes in front of
+    the camera, partly behind it, around it and a hair's breadth beside it."""
     rng = np.random.default_rng(seed)
     cam = PinholeCamera(width=64, height=48)
     rot, origin = RIG.camera_pose(rng.uniform([-1.0, -0.4], [1.0, 0.6]))
     centre = origin + rot[:, 0] * rng.uniform(0.2, 2.0) + rng.normal(0, 0.3, 3)
     half = rng.uniform(0.05, 1.5 if seed % 2 else 0.3, 3)
+    if seed >= 8:  # the camera 0.5 or 2 mm beyond the box's face below it
+        centre[2] = origin[2] - (0.0005 if seed % 2 else 0.002) - half[2]
+        centre[:2] = origin[:2]
     box = np.concatenate([centre - half, centre + half])
     depth, labels = render_depth(cam, rot, origin, np.zeros((0, 7)), [], box[None], [7])
     expected, hit = _brute_box(cam, rot, origin, box)

@@ -12,10 +12,11 @@ from .arm import load_jaka_zu7
 from .camera import PinholeCamera
 from .cell import default_rigs
 from .coos import Coos, CoosParams, PlanningInput
-from .depth_processing import part_measurements
+from .depth_processing import back_project, part_measurements, visible_cells, voxel_downsample
+from .detector_model import person_sizes
 from .link_kernels import PointIndex, broad_phase
 from .octree import OccupancyMap, OctreeParams
-from .raycast import render_depth
+from .raycast import noisy_frame, render_depth
 from .rig import RigGeometry
 from .safe_region import SafeRegionGrid, initial_safe_region, t_s
 from .sce import SCEs, isotropic_cov
@@ -27,8 +28,14 @@ def warm_up() -> None:
     cam = PinholeCamera()
     caps = np.array([[1.0, 0.0, -0.2, 1.0, 0.0, 0.2, 0.1]])
     depth, labels = render_depth(cam, np.eye(3), np.zeros(3), caps, [1], np.array([[2.0, -1, -1, 2.1, 1, 1]]), [9])
+    for noise, sigma in ((depth, cam.depth_noise_sigma(depth)), (np.zeros((0, 0), np.float32), np.zeros((0, 0)))):
+        noisy_frame(depth, labels, noise, sigma, 0.1, np.zeros(5, np.int32))
+    depth, labels = (np.frombuffer(a.tobytes(), a.dtype).reshape(a.shape) for a in (depth, labels))  # as received
     part_measurements(cam, depth, labels, depth > 0, np.eye(3), np.zeros(3), 1, {1: 0.0})
+    person_sizes(labels, depth > 0, 5, 1)
+    voxel_downsample(back_project(cam, depth, np.eye(3), np.zeros(3), depth > 0), 0.02)
     grid = SafeRegionGrid(RigGeometry(position=np.zeros(3)), resolution=np.deg2rad(30.0))
+    visible_cells(grid, cam, depth, depth > 0, np.eye(3), 3.0)
     t_s(initial_safe_region(grid, 3.0), grid, 2.0, 0.1, np.full(grid.size, np.nan))
     OccupancyMap(OctreeParams(lower=(0.0, 0.0, 0.0), upper=(0.2, 0.2, 0.2))).insert(
         np.zeros(3), np.full((1, 3), 0.1), 0.0

@@ -4,7 +4,9 @@ safe-region visibility and voxel downsampling. Pure numpy (the self-filter rende
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -14,12 +16,43 @@ from .geometry import first_per_voxel
 from .raycast import render_depth
 from .safe_region import SafeRegionGrid
 
+if TYPE_CHECKING:
+    from .arm import ArmModel
+
+
+def arm_capsules(arm: ArmModel, q: np.ndarray) -> np.ndarray:
+    """The arm's capsules ``(C, 7)`` at one configuration ``q (nq,)`` (checked), read-only and shared by the callers
+    in a process that ask for the same ``q`` (in simulation, the sim world and every rig's perception per frame)."""
+    q = np.ascontiguousarray(q, dtype=float)
+    return _arm_capsules(arm, q.shape, q.tobytes())
+
+
+@functools.lru_cache(maxsize=8)
+def _arm_capsules(arm: ArmModel, shape: tuple[int, ...], q: bytes) -> np.ndarray:
+    caps = arm.capsule_segments(np.frombuffer(q).reshape(shape))[0]
+    caps.setflags(write=False)
+    return caps
+
 
 def back_project(
     camera: PinholeCamera, depth: np.ndarray, rotation: np.ndarray, centre: np.ndarray, mask: np.ndarray
 ) -> np.ndarray:
     """World points ``(M, 3)`` of the pixels in ``mask`` (depth along the optical axis) from a camera pose."""
-    return centre + (camera.rays[mask] * depth[mask][:, None]) @ rotation.T
+    return centre + _masked_rays(camera.rays, depth, mask) @ rotation.T
+
+
+@numba.njit(cache=True)
+def _masked_rays(rays, depth, mask):  # pragma: no cover - compiled
+    """``rays[mask] * depth[mask][:, None]`` in one pass: the body-frame points of the pixels in ``mask``."""
+    out = np.empty((np.count_nonzero(mask), 3))
+    n = 0
+    for i in range(mask.shape[0]):
+        for j in range(mask.shape[1]):
+            if mask[i, j]:
+                z = np.float64(depth[i, j])
+                out[n, 0], out[n, 1], out[n, 2] = rays[i, j, 0] * z, rays[i, j, 1] * z, rays[i, j, 2] * z
+                n += 1
+    return out
 
 
 def self_filter_mask(
@@ -53,11 +86,12 @@ def _accumulate_parts(depth, labels, usable, rays, rot, centre, lookup, count, s
             if k < 0:
                 continue
             z = depth[i, j]
-            p = np.empty(3)
-            for a in range(3):
-                p[a] = centre[a] + z * (
-                    rot[a, 0] * rays[i, j, 0] + rot[a, 1] * rays[i, j, 1] + rot[a, 2] * rays[i, j, 2]
-                )
+            r0, r1, r2 = rays[i, j, 0], rays[i, j, 1], rays[i, j, 2]
+            p = (
+                centre[0] + z * (rot[0, 0] * r0 + rot[0, 1] * r1 + rot[0, 2] * r2),
+                centre[1] + z * (rot[1, 0] * r0 + rot[1, 1] * r1 + rot[1, 2] * r2),
+                centre[2] + z * (rot[2, 0] * r0 + rot[2, 1] * r1 + rot[2, 2] * r2),
+            )
             count[k] += 1.0
             sz[k] += z
             for a in range(3):
@@ -94,27 +128,46 @@ def part_measurements(
     count, the depth noise along the ray, and a floor ``floor_sigma²`` for the model error.
     """
     ids = np.array(sorted(surface_offset), dtype=np.int64)
-    lookup = np.full(int(max(ids.max(initial=0), labels.max(initial=0))) + 1, -1)
+    lookup = np.full(int(ids.max(initial=0)) + 1, -1)  # labels past it are nobody's part: the kernel skips them
     lookup[ids] = np.arange(len(ids))
     k = len(ids)
     count, s1, s2, sz = np.zeros(k), np.zeros((k, 3)), np.zeros((k, 3, 3)), np.zeros(k)
     _accumulate_parts(depth, labels, usable, camera.rays, rotation, centre, lookup, count, s1, s2, sz)
     found = count >= max(min_pixels, 2)
     n = np.maximum(count, 1.0)
-    mean = s1 / n[:, None]
-    spread = (s2 / n[:, None, None] - mean[:, :, None] * mean[:, None, :]) / n[:, None, None]
-    z_mean = sz / n
-    ray = mean - centre
-    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
-    sigma_z = camera.depth_noise_sigma(z_mean)
-    cov = spread + (sigma_z**2)[:, None, None] * ray[:, :, None] * ray[:, None, :] + floor_sigma**2 * np.eye(3)
+    sigma_z = camera.depth_noise_sigma(sz / n)
     offset = np.array([surface_offset[int(i)] for i in ids])
+    positions, covariances = _part_estimates(n, s1, s2, centre, sigma_z, offset, floor_sigma**2)
     return PartMeasurements(
-        ids[found].astype(np.int32),
-        (mean + offset[:, None] * ray)[found],
-        (0.5 * (cov + np.swapaxes(cov, 1, 2)))[found],
-        count[found].astype(np.int32),
+        ids[found].astype(np.int32), positions[found], covariances[found], count[found].astype(np.int32)
     )
+
+
+@numba.njit(cache=True)
+def _part_estimates(n, s1, s2, centre, sigma_z, offset, floor_var):  # pragma: no cover - compiled
+    """Per part slot, from its ``n`` points' sums: the position (the centroid pushed ``offset`` along the viewing
+    ray) and the symmetrised covariance (spread / n + σ_z² along the ray + ``floor_var`` I), in numpy's order of
+    operations (``ray / max(‖ray‖, 1e-9)``, ``(spread + σ² r rᵀ) + floor``)."""
+    k = len(n)
+    positions, covariances = np.empty((k, 3)), np.empty((k, 3, 3))
+    mean, ray, cov = np.empty(3), np.empty(3), np.empty((3, 3))
+    for p in range(k):
+        for a in range(3):
+            mean[a] = s1[p, a] / n[p]
+            ray[a] = mean[a] - centre[a]
+        norm = max(np.sqrt(ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]), 1e-9)
+        var = sigma_z[p] * sigma_z[p]
+        for a in range(3):
+            ray[a] /= norm
+        for a in range(3):
+            positions[p, a] = mean[a] + offset[p] * ray[a]
+            for b in range(3):
+                spread = (s2[p, a, b] / n[p] - mean[a] * mean[b]) / n[p]
+                cov[a, b] = (spread + var * ray[a] * ray[b]) + (floor_var if a == b else 0.0)
+        for a in range(3):
+            for b in range(3):
+                covariances[p, a, b] = 0.5 * (cov[a, b] + cov[b, a])
+    return positions, covariances
 
 
 def visible_cells(
@@ -133,17 +186,33 @@ def visible_cells(
     return too (the arm hides what is behind it).
     """
     p_cam = grid.directions @ rotation  # world direction into the camera body frame (rotation about the centre)
-    u, v, x = camera.project(p_cam)
-    inside = (x > 0) & (u >= 1) & (u < camera.width - 1) & (v >= 1) & (v < camera.height - 1)
-    cells = np.flatnonzero(inside)
-    ui, vi = u[cells].astype(int), v[cells].astype(int)
-    d = np.where(depth > 0, depth, np.inf)
-    d = np.where(blocked & (depth <= 0), 0.0, d)
-    patch = np.full(len(cells), np.inf)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            patch = np.minimum(patch, d[vi + di, ui + dj])
-    return cells.astype(np.int32), np.minimum(patch, d_max).astype(np.float32)
+    return _visible_cells(p_cam, camera.fx, camera.fy, camera.cx, camera.cy, depth, blocked, d_max)
+
+
+@numba.njit(cache=True)
+def _visible_cells(p_cam, fx, fy, cx, cy, depth, blocked, d_max):  # pragma: no cover - compiled
+    """:func:`visible_cells` past the rotation, as ``camera.project`` and the numpy patch minimum computed it."""
+    h, w = depth.shape
+    cells = np.empty(len(p_cam), np.int32)
+    free = np.empty(len(p_cam), np.float32)
+    n = 0
+    for c in range(len(p_cam)):
+        x = p_cam[c, 0]
+        if not x > 0:
+            continue
+        u, v = cx - fx * p_cam[c, 1] / x, cy - fy * p_cam[c, 2] / x
+        if not (u >= 1 and u < w - 1 and v >= 1 and v < h - 1):
+            continue
+        ui, vi = int(u), int(v)
+        patch = np.inf
+        for i in range(vi - 1, vi + 2):
+            for j in range(ui - 1, ui + 2):
+                z = depth[i, j]
+                seen = z if z > 0 else (np.float32(0.0) if blocked[i, j] and z <= 0 else np.float32(np.inf))
+                patch = min(patch, np.float64(seen))
+        cells[n], free[n] = c, np.float32(min(patch, d_max))
+        n += 1
+    return cells[:n], free[:n]
 
 
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:

@@ -1,13 +1,15 @@
 """An honest keypoint detector for simulation: ground-truth part measurements through a detector error model —
 misses that grow as the person shrinks in the image and as a part is hidden or cut off, landmark pixel noise,
 left/right swaps, false detections and latency. Defaults measured on the ``mediapipe`` backend
-(``cease_camera.detector_study``, README "The detector"). Pure numpy; points in the camera's optical frame.
+(``cease_camera.detector_study``, README "The detector"). Numpy (people's sizes in the label image compiled);
+points in the camera's optical frame.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .parts import PARTS
@@ -120,3 +122,24 @@ def apply_detector_model(truth: TruthParts, p: DetectorModelParams, rng: np.rand
         np.concatenate([cov[keep], false_cov]),
         p.latency_s,
     )
+
+
+@numba.njit(cache=True)
+def person_sizes(labels, usable, n_parts, people):  # pragma: no cover - compiled
+    """Per person ``p < people``: the larger side (pixels) of the box around the ``usable`` pixels labelled with
+    its parts (``p · n_parts < label ≤ (p + 1) · n_parts``), 0 where none."""
+    lo = np.full((people, 2), labels.size, np.int64)
+    hi = np.full((people, 2), -1, np.int64)
+    last = people * n_parts  # the last label of a person's part
+    for i in range(labels.shape[0]):
+        for j in range(labels.shape[1]):
+            label = np.int64(labels[i, j])
+            if 0 < label <= last and usable[i, j]:
+                p = (label - 1) // n_parts
+                lo[p, 0], lo[p, 1] = min(lo[p, 0], i), min(lo[p, 1], j)
+                hi[p, 0], hi[p, 1] = max(hi[p, 0], i), max(hi[p, 1], j)
+    out = np.zeros(people, np.int64)
+    for p in range(people):
+        if hi[p, 0] >= 0:
+            out[p] = max(hi[p, 0] - lo[p, 0], hi[p, 1] - lo[p, 1]) + 1
+    return out

@@ -1,8 +1,9 @@
 """Depth rendering by ray casting against capsules (spheres are capsules of zero length) and axis-aligned boxes.
 
-Compiled with numba: each shape is tested only against the pixels of its projected bounding box, so a frame costs
-in proportion to the pixels the shapes cover. Depth is along the optical axis (the body-frame x), as a depth
-camera reports it; 0 where no shape is hit within ``far``.
+Compiled with numba: each shape is tested only against the pixels of its projected bounding box, and there in each
+row only the columns that can see it (:mod:`cease_model.pixel_spans`), so a frame costs in proportion to the pixels
+the shapes cover. Depth is along the optical axis (the body-frame x), as a depth camera reports it; 0 where no shape
+is hit within ``far``. :func:`noisy_frame` adds the camera's depth noise.
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ import numba
 import numpy as np
 
 from .camera import PinholeCamera
+from .pixel_spans import box_row_spans, capsule_row_band, row_spans
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, inline="always")
 def _capsule_consts(ox, oy, oz, ax, ay, az, bx, by, bz, r):
     """What a capsule's ray test needs that does not depend on the ray (computed once per capsule and frame)."""
     bax, bay, baz = bx - ax, by - ay, bz - az
@@ -25,10 +27,21 @@ def _capsule_consts(ox, oy, oz, ax, ay, az, bx, by, bz, r):
     k0 = baba * oaoa - baoa * baoa - r * r * baba
     ca = oax * oax + oay * oay + oaz * oaz - r * r
     cb = obx * obx + oby * oby + obz * obz - r * r
-    return np.array([bax, bay, baz, oax, oay, oaz, obx, oby, obz, baba, baoa, k0, ca, cb])
+    return (bax, bay, baz, oax, oay, oaz, obx, oby, obz, baba, baoa, k0, ca, cb)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, inline="always")
+def _sphere_t(b, c, best):
+    """The nearer of ``best`` and the distance along a unit ray to a sphere (``b = (o − centre)·d``)."""
+    h = b * b - c
+    if h >= 0.0:
+        t = -b - np.sqrt(h)
+        if 0.0 <= t < best:
+            return t
+    return best
+
+
+@numba.njit(cache=True, inline="always")
 def _capsule_t(dx, dy, dz, k):
     """Distance along the unit ray ``d`` from the camera to a capsule (``k``: :func:`_capsule_consts`), inf: none."""
     best = np.inf
@@ -44,14 +57,8 @@ def _capsule_t(dx, dy, dz, k):
             y = baoa + t * bard
             if 0.0 < y < baba and t >= 0.0:
                 best = t
-    for e in range(2):  # the end spheres (centre a, then b)
-        b = k[3 + 3 * e] * dx + k[4 + 3 * e] * dy + k[5 + 3 * e] * dz
-        h = b * b - k[12 + e]
-        if h >= 0.0:
-            t = -b - np.sqrt(h)
-            if 0.0 <= t < best:
-                best = t
-    return best
+    best = _sphere_t(rdoa, k[12], best)  # the end spheres (centre a, then b)
+    return _sphere_t(k[6] * dx + k[7] * dy + k[8] * dz, k[13], best)
 
 
 @numba.njit(cache=True)
@@ -147,42 +154,49 @@ def _box_pixels(box, origin, rot, fx, fy, cx, cy, w, h):
     return j0, j1, i0, i1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _render(rays_b, axial, origin, rot, fx, fy, cx, cy, far, caps, cap_labels, boxes, box_labels, depth, labels):
     h, w = depth.shape
     ox, oy, oz = origin[0], origin[1], origin[2]
-    rays_w = np.empty((h, w, 3))
+    rx, ry, rz = np.empty((h, w)), np.empty((h, w)), np.empty((h, w))  # the world rays, one plane per axis
     best = np.full((h, w), np.inf)
     for i in range(h):
         for j in range(w):
-            for k in range(3):
-                rays_w[i, j, k] = (
-                    rot[k, 0] * rays_b[i, j, 0] + rot[k, 1] * rays_b[i, j, 1] + rot[k, 2] * rays_b[i, j, 2]
-                )
+            b0, b1, b2 = rays_b[i, j, 0], rays_b[i, j, 1], rays_b[i, j, 2]
+            rx[i, j] = rot[0, 0] * b0 + rot[0, 1] * b1 + rot[0, 2] * b2
+            ry[i, j] = rot[1, 0] * b0 + rot[1, 1] * b1 + rot[1, 2] * b2
+            rz[i, j] = rot[2, 0] * b0 + rot[2, 1] * b1 + rot[2, 2] * b2
             labels[i, j] = 0
-    # boxes (few, large): the pixels of their corners' bounding box, every pixel if a corner is behind the camera
+    # boxes (few, large): in each row of their corners' rectangle (every pixel if a corner is behind the camera), the
+    # columns where the image of the box can be
+    axial_min = min(axial[0, 0], axial[0, w - 1], axial[h - 1, 0], axial[h - 1, w - 1])
     for n in range(boxes.shape[0]):
         box = boxes[n]
         j0, j1, i0, i1 = _box_pixels(box, origin, rot, fx, fy, cx, cy, w, h)
+        ok, spans = box_row_spans(box, origin, rot, fx, fy, cx, cy, w, h, axial_min)
         for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                t = _box_t(ox, oy, oz, rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], box)
+            for j in range(max(j0, spans[i, 0]) if ok else j0, (min(j1, spans[i, 1]) if ok else j1) + 1):
+                t = _box_t(ox, oy, oz, rx[i, j], ry[i, j], rz[i, j], box)
                 if t < best[i, j]:
                     best[i, j] = t
                     labels[i, j] = box_labels[n]
-    # capsules: only the pixels of their projected bounding box
+    # capsules: in each row of their projected bounding box, the columns whose ray's line passes near the axis
     for n in range(caps.shape[0]):
         ax, ay, az, bx, by, bz, r = caps[n, 0], caps[n, 1], caps[n, 2], caps[n, 3], caps[n, 4], caps[n, 5], caps[n, 6]
         box = _pixel_box(ax - ox, ay - oy, az - oz, bx - ox, by - oy, bz - oz, r, rot, fx, fy, cx, cy, w, h)
         if box[0] > box[1] or box[2] > box[3]:
             continue
         k = _capsule_consts(ox, oy, oz, ax, ay, az, bx, by, bz, r)
+        rr = (r * 1.001 + 1e-6) ** 2  # inflated well past rounding: the band holds every pixel the test hits
         for i in range(box[2], box[3] + 1):
-            for j in range(box[0], box[1] + 1):
-                t = _capsule_t(rays_w[i, j, 0], rays_w[i, j, 1], rays_w[i, j, 2], k)
-                if t < best[i, j]:
-                    best[i, j] = t
-                    labels[i, j] = cap_labels[n]
+            c2, c1, c0 = capsule_row_band(i, rot, fx, fy, cx, cy, k, rr)
+            spans = row_spans(c2, c1, c0, box[0], box[1])
+            for s in range(2):
+                for j in range(spans[2 * s], spans[2 * s + 1] + 1):
+                    t = _capsule_t(rx[i, j], ry[i, j], rz[i, j], k)
+                    if t < best[i, j]:
+                        best[i, j] = t
+                        labels[i, j] = cap_labels[n]
     # distance along the unit ray → depth along the optical axis
     for i in range(h):
         for j in range(w):
@@ -231,3 +245,28 @@ def render_depth(
         labels,
     )
     return depth, labels
+
+
+@numba.njit(cache=True)
+def noisy_frame(depth, labels, noise, sigma, near, counts):  # pragma: no cover - compiled
+    """The frame a camera reports and its ground truth in one pass: ``counts[p − 1]`` += the pixels of label ``p``
+    at or beyond ``near`` (``1 ≤ p ≤ len(counts)``); there depth + ``noise · sigma`` (``noise`` empty: none), 0
+    where that falls short of ``near``. The numpy form's arithmetic: float32 ``depth ≥ near``, the noise added in
+    float64. (The normals come from numpy: numba's generator draws others now and then.)"""
+    out = np.zeros(depth.shape, np.float32)
+    near32 = np.float32(near)
+    for i in range(depth.shape[0]):
+        for j in range(depth.shape[1]):
+            z = depth[i, j]
+            if not z >= near32:
+                continue
+            lab = labels[i, j]
+            if 1 <= lab <= len(counts):
+                counts[lab - 1] += 1
+            if noise.size == 0:
+                out[i, j] = z
+            else:
+                noisy = np.float64(z) + np.float64(noise[i, j]) * sigma[i, j]
+                if noisy >= near:
+                    out[i, j] = np.float32(noisy)
+    return out

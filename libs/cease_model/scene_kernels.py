@@ -133,18 +133,10 @@ def nearest_on_capsules(points, caps):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # pragma: no cover - compiled
-    """safe_region.spawn_potentials' first step: the cells that shrank (reason not SEEN, depth below ``d_max``),
-    their boundary points ``pivot + SR · dir``, and (ascending) which of them come first in their ``voxel`` cube
-    (geometry.first_per_voxel, by an open-addressing table of the packed voxel keys)."""
-    m = 0
-    cells = np.empty(len(depth), np.int64)
-    for c in range(len(depth)):
-        if reason[c] != 0 and depth[c] < d_max:
-            cells[m] = c
-            m += 1
-    cells = cells[:m]
-    points = np.empty((m, 3))
+def first_per_voxel(points, voxel):  # pragma: no cover - compiled
+    """geometry.first_per_voxel: indices (ascending) of the first point ``(M, 3)`` in each ``voxel`` cube, by an
+    open-addressing table of the packed voxel keys."""
+    m = len(points)
     size = 1
     while size < 2 * m:
         size *= 2
@@ -155,7 +147,6 @@ def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # p
     for i in range(m):
         packed = np.int64(0)
         for a in range(3):
-            points[i, a] = position[a] + directions[cells[i], a] * depth[cells[i]]
             key = np.int64(np.floor(points[i, a] / voxel)) + (1 << 20)
             packed = (packed << 21) | key if a else key
         slot = np.int64((np.uint64(packed) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(33)) & (size - 1)
@@ -165,4 +156,23 @@ def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # p
             used[slot], keys[slot] = True, packed
             first[count] = i
             count += 1
-    return cells, points, first[:count]
+    return first[:count]
+
+
+@numba.njit(cache=True)
+def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # pragma: no cover - compiled
+    """safe_region.spawn_potentials' first step: the cells that shrank (reason not SEEN, depth below ``d_max``),
+    their boundary points ``pivot + SR · dir``, and which of them come first in their ``voxel`` cube
+    (:func:`first_per_voxel`)."""
+    m = 0
+    cells = np.empty(len(depth), np.int64)
+    for c in range(len(depth)):
+        if reason[c] != 0 and depth[c] < d_max:
+            cells[m] = c
+            m += 1
+    cells = cells[:m]
+    points = np.empty((m, 3))
+    for i in range(m):
+        for a in range(3):
+            points[i, a] = position[a] + directions[cells[i], a] * depth[cells[i]]
+    return cells, points, first_per_voxel(points, voxel)

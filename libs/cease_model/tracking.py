@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import check_spd
-from .cpe import collision_criterion, combine_cpe, poe, worst_case_criterion
+from .cpe import collision_steps, combine_cpe, poe, worst_case_steps
 from .sce import SCEs, certainty
 
 
@@ -26,22 +26,25 @@ class TrackState:
     last_seen: float
 
 
+_EYE3, _EYE6 = np.eye(3), np.eye(6)
+_H = _EYE6[:3].copy()  # a position measurement of the state [x, v]
+
+
 def kf_predict(mean: np.ndarray, cov: np.ndarray, t: float, a_max: float) -> tuple[np.ndarray, np.ndarray]:
     """``x' = x + t v``; ``P' = F P Fᵀ + diag(0, t² a_max² I)`` (eq. covariance_update with the cross terms)."""
-    f = np.eye(6)
-    f[:3, 3:] = t * np.eye(3)
+    f = _EYE6.copy()
+    f[:3, 3:] = t * _EYE3
     q = np.zeros((6, 6))
-    q[3:, 3:] = (t * a_max) ** 2 * np.eye(3)
+    q[3:, 3:] = (t * a_max) ** 2 * _EYE3
     return f @ mean, f @ cov @ f.T + q
 
 
 def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Kalman update with a position measurement ``z`` of covariance ``r`` (Joseph form, stays symmetric PD)."""
-    h = np.zeros((3, 6))
-    h[:, :3] = np.eye(3)
+    h = _H
     s = h @ cov @ h.T + r
     k = np.linalg.solve(s, h @ cov).T
-    i_kh = np.eye(6) - k @ h
+    i_kh = _EYE6 - k @ h
     new_cov = i_kh @ cov @ i_kh.T + k @ r @ k.T
     return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
 
@@ -69,14 +72,15 @@ def tracks_to_sces(
     k = len(tracks)
     cov = np.zeros((k, 4, 3, 3))
     o, w = np.zeros((k, 3)), np.zeros((k, 3))
+    iso_o, iso_w = sigma_o**2 * _EYE3, sigma_w**2 * _EYE3
     for n, tr in enumerate(tracks):
         cov[n, 0], cov[n, 2] = tr.cov[:3, :3], tr.cov[3:, 3:]
         est = orientations[n] if orientations is not None else None
         if est is None:
-            cov[n, 1], cov[n, 3] = sigma_o**2 * np.eye(3), sigma_w**2 * np.eye(3)
+            cov[n, 1], cov[n, 3] = iso_o, iso_w
         else:
             o[n], w[n] = est[0], est[1]
-            cov[n, 1], cov[n, 3] = est[2] * np.eye(3), est[3] * np.eye(3)
+            cov[n, 1], cov[n, 3] = est[2] * _EYE3, est[3] * _EYE3
     x = np.array([tr.mean[:3] for tr in tracks]).reshape(k, 3)
     v = np.array([tr.mean[3:] for tr in tracks]).reshape(k, 3)
     u = certainty(cov, r_p, r_o)
@@ -87,15 +91,13 @@ def sce_cpe(
     sces: SCEs, observed: np.ndarray, horizon_caps: np.ndarray, dt: float, a_max: float, margin: float
 ) -> tuple[np.ndarray, float]:
     """CPE of each SCE against the arm's plan over the horizon (eq. PoE, combined over the intervals and over
-    SCEs as independent events, §8.4), with the current certainty and observation state held."""
+    SCEs as independent events, §8.4), with the current certainty and observation state held (compiled: the
+    kernels of :func:`cease_model.cpe.collision_steps` and :func:`cease_model.cpe.worst_case_steps`)."""
     n = len(horizon_caps) - 1
     t = dt * np.arange(n + 1)
-    path = sces.x[None] + t[:, None, None] * sces.v[None]
-    caps = horizon_caps[1:, None]
-    l_nom = collision_criterion(path[1:], sces.radius, caps, margin, x_prev=path[:-1])
-    l_worst = worst_case_criterion(
-        sces.x[None], sces.v[None], t[1:, None], a_max, sces.radius, caps, margin, t[:-1, None]
-    )
+    caps = np.ascontiguousarray(horizon_caps[1:], dtype=float)
+    l_nom = collision_steps(sces.x[None] + t[:, None, None] * sces.v[None], sces.radius, caps, margin)
+    l_worst = worst_case_steps(sces.x, sces.v, t, a_max, sces.radius, caps, margin)
     per_step = poe(l_nom, l_worst, observed[None], sces.u[None])
     per_sce = combine_cpe(per_step, axis=0)
     return per_sce, float(combine_cpe(per_sce))

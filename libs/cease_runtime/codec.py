@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -45,8 +46,26 @@ def encode(env: Envelope) -> bytes:
     )
 
 
+_RECENT_SIZE = 16
+_recent: list[tuple[bytes | None, Envelope | None]] = [(None, None)] * _RECENT_SIZE  # the last envelopes decoded
+_slots = itertools.cycle(range(_RECENT_SIZE))
+
+
 def decode(payload: bytes) -> Envelope:
-    """Unpack an envelope (arrays stay as dicts until the schema check converts them)."""
+    """Unpack an envelope (arrays stay as dicts until the schema check converts them). The very payload objects
+    decoded last are not unpacked again (in one process the publisher's check and every receiver decode the same
+    bytes object); nothing changes a decoded body, so they share it."""
+    if type(payload) is not bytes:  # a mutable buffer may hold other bytes next time
+        return _unpack(payload)
+    for seen, env in _recent:
+        if seen is payload:
+            return env
+    env = _unpack(payload)
+    _recent[next(_slots)] = (payload, env)
+    return env
+
+
+def _unpack(payload: bytes) -> Envelope:
     try:
         raw = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as exc:
@@ -68,15 +87,18 @@ def _dtype(text: Any) -> np.dtype:
     return np.dtype(text)
 
 
+_BYTES = (bytes, bytearray)
+
+
 def as_array(value: dict[str, Any]) -> np.ndarray:
     """An ``{dtype, shape, data}`` map as a read-only numpy array (raises ValueError when inconsistent)."""
     text = value["dtype"]
     dtype = _dtype(text) if isinstance(text, str) else np.dtype(text)
-    shape = tuple(int(s) for s in value["shape"])
+    shape = tuple([int(s) for s in value["shape"]])
     data = value["data"]
-    if not isinstance(data, bytes | bytearray):
+    if not isinstance(data, _BYTES):
         raise ValueError(f"data: expected bytes, got {type(data).__name__}")
-    if any(s < 0 for s in shape) or math.prod(shape) * dtype.itemsize != len(data):
+    if min(shape, default=0) < 0 or math.prod(shape) * dtype.itemsize != len(data):
         raise ValueError(f"shape {list(shape)} × {dtype.str} does not match {len(data)} bytes")
     return np.frombuffer(data, dtype=dtype).reshape(shape)
 

@@ -21,6 +21,7 @@ from .codec import ARRAY_KEYS
 
 Check = Callable[[Any], Any]
 ANNOTATIONS = frozenset({"description", "title", "$comment"})  # keywords that validate nothing
+_BYTES = (bytes, bytearray)
 
 
 class FieldError(ValueError):
@@ -50,7 +51,7 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
         except (TypeError, ValueError) as exc:
             raise FieldError(name, f"bad array: {exc}") from None
         data = value["data"]
-        if not isinstance(data, bytes | bytearray):
+        if not isinstance(data, _BYTES):
             raise FieldError(name, f"bad array: data must be bytes, got {type(data).__name__}")
         if dtypes and dtype.str not in dtypes:
             raise FieldError(name, f"dtype {dtype.name} not in {spec['dtype']}")
@@ -77,6 +78,9 @@ def _shape_test(shape: list[int | None] | None) -> Callable[[tuple[int, ...]], b
         fixed = tuple(shape)
         return lambda dims: dims == fixed
     ndim, known = len(shape), [(i, s) for i, s in enumerate(shape) if s is not None]
+    if len(known) == 1:
+        ((at, size),) = known
+        return lambda dims: len(dims) == ndim and dims[at] == size
     return lambda dims: len(dims) == ndim and all(dims[i] == s for i, s in known)
 
 

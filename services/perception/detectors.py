@@ -13,7 +13,7 @@ import numpy as np
 
 from cease_model.camera import PinholeCamera
 from cease_model.depth_processing import PartMeasurements, part_measurements
-from cease_model.detector_model import DetectorModelParams, TruthParts, apply_detector_model
+from cease_model.detector_model import DetectorModelParams, TruthParts, apply_detector_model, person_sizes
 from cease_model.lifting import BODY_FROM_OPTICAL
 
 
@@ -73,20 +73,22 @@ class LabelDetector:
         truth = part_measurements(self.ctx.camera, depth, labels, usable, rotation, centre, k, self.ctx.surface_offset)
         if not self.settings.error_model:
             return truth
-        self.pending.append(self.modelled(truth, np.where(usable, labels, 0), rotation, centre))
+        self.pending.append(self.modelled(truth, labels, usable, rotation, centre))
         return self.pending[0]
 
     def modelled(
-        self, truth: PartMeasurements, labels: np.ndarray, rotation: np.ndarray, centre: np.ndarray
+        self, truth: PartMeasurements, labels: np.ndarray, usable: np.ndarray, rotation: np.ndarray, centre: np.ndarray
     ) -> PartMeasurements:
-        """``truth`` (world frame) through the error model in the camera's optical frame, and back."""
+        """``truth`` (world frame) through the error model in the camera's optical frame, and back (people's sizes
+        from the ``usable`` pixels of ``labels``)."""
         n_parts, cam = len(self.names), self.ctx.camera
         ids = truth.ids.astype(int)
         person, part = (ids - 1) // n_parts, (ids - 1) % n_parts
         rot = rotation @ BODY_FROM_OPTICAL
         optical = (truth.positions - centre) @ rot
         scale = self.settings.detector_width / cam.width
-        size = {i: scale * _person_size(labels, i, n_parts) for i in set(person.tolist())}
+        sizes = person_sizes(labels, usable, n_parts, int(person.max(initial=-1)) + 1)
+        size = {i: scale * float(sizes[i]) for i in set(person.tolist())}
         radius = np.array([self.ctx.part_radius[i] for i in ids.tolist()])
         disc = np.pi * (radius * cam.fx / np.maximum(optical[:, 2], 0.1)) ** 2  # an unoccluded part's pixels
         t = TruthParts(
@@ -112,11 +114,3 @@ class LabelDetector:
             covariances=np.einsum("ij,njk,lk->nil", rot, d.cov, rot),
             pixels=np.array(pixels, np.int32),
         )
-
-
-def _person_size(labels: np.ndarray, person: int, n_parts: int) -> float:
-    """The larger side (pixels) of the box around a person's visible labelled pixels."""
-    rows, cols = np.nonzero((labels > person * n_parts) & (labels <= (person + 1) * n_parts))
-    if len(rows) == 0:
-        return 0.0
-    return float(max(rows.max() - rows.min(), cols.max() - cols.min()) + 1)

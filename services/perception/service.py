@@ -7,11 +7,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from cease_model.arm import ArmModel
 from cease_model.camera import PinholeCamera
-from cease_model.depth_processing import back_project, self_filter_mask, visible_cells, voxel_downsample
+from cease_model.depth_processing import (
+    arm_capsules,
+    back_project,
+    self_filter_mask,
+    visible_cells,
+    voxel_downsample,
+)
+from cease_model.geometry import quaternion
 from cease_model.rig import RigGeometry
 from cease_model.safe_region import SafeRegionGrid
 from cease_runtime.bus import Message, Node
@@ -73,7 +79,7 @@ class Perception:
         stamp = msg.body.get("stamp_ns", msg.stamp_ns)  # a real camera's capture time, else the frame's envelope
         rot, centre, quat = self.camera_pose()
         robot = self_filter_mask(
-            cam, depth, rot, centre, self.arm.capsule_segments(self.q)[0], p.padding_offset, p.padding_scale
+            cam, depth, rot, centre, arm_capsules(self.arm, self.q), p.padding_offset, p.padding_scale
         )
         valid = (depth > 0) & ~robot
         meas = self.detector.measure(msg.body, depth, valid, rot, centre)
@@ -103,7 +109,7 @@ class Perception:
         key = self.angles.dtype.str.encode() + self.angles.tobytes()
         if self._pose is None or self._pose[0] != key:
             rot, centre = self.p.geometry.camera_pose(self.angles)
-            self._pose = (key, (rot, centre, Rotation.from_matrix(rot).as_quat()))
+            self._pose = (key, (rot, centre, quaternion(rot)))
         return self._pose[1]
 
     def camera_for(self, body: dict) -> PinholeCamera:

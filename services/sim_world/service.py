@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.raycast import render_depth
+from cease_model.depth_processing import arm_capsules
+from cease_model.raycast import noisy_frame, render_depth
 from cease_runtime.bus import Message, Node
 from cease_sim.human import PARTS
 from cease_sim.scenario import Scenario
@@ -19,6 +20,7 @@ from services.sim_world.rigs import SimRig
 
 ARM_LABEL = 200
 BOX_LABEL = 100
+_NO_NOISE, _NO_SIGMA = np.zeros((0, 0), np.float32), np.zeros((0, 0))
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,7 @@ class SimWorld:
         """Noise-free depth and label images of every rig at time ``t``."""
         sc = self.p.scenario
         people, labels = sc.shapes(t)
-        arm_caps = self.arm.capsule_segments(self.q)[0]
+        arm_caps = arm_capsules(self.arm, self.q)
         caps = np.concatenate([people, arm_caps])
         cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
         out = []
@@ -84,13 +86,11 @@ class SimWorld:
         n_parts = len(sc.people) * len(PARTS)
         counts = np.zeros((len(self.p.rigs), n_parts), np.int32)
         for r, (rig, (depth, labels)) in enumerate(zip(self.p.rigs, images, strict=True)):
-            valid = depth >= rig.geometry.near
-            counts[r] = np.bincount(labels[valid].astype(np.int64), minlength=n_parts + 1)[1 : n_parts + 1]
-            noisy = depth
+            noise, sigma = _NO_NOISE, _NO_SIGMA
             if rig.noise:
                 sigma = rig.camera.depth_noise_sigma(depth)
-                noisy = depth + self.rng.standard_normal(depth.shape, dtype=np.float32) * sigma
-            noisy = np.where(valid & (noisy >= rig.geometry.near), noisy, 0.0).astype(np.float32)
+                noise = self.rng.standard_normal(depth.shape, dtype=np.float32)
+            noisy = noisy_frame(depth, labels, noise, sigma, rig.geometry.near, counts[r])
             self.node.publish(
                 f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels}
             )

@@ -62,7 +62,7 @@ class Tracker:
         }
         self.seen = {rig: np.full(grids[rig].size, np.nan) for rig in params.rigs}
         self.sr_stamp = 0.0
-        self.plan: tuple[int, float, np.ndarray] | None = None
+        self.plan: tuple[float, np.ndarray] | None = None  # the arm plan's step and capsules per step
         self.frame_stamp_ns = -1  # the newest frame any fused observation came from (latency tracing)
         self.pending: set[str] = set()  # rigs whose observations came since the SCEs were last published
         self.window = 0  # counts publications: a coalescing timeout of an earlier window does nothing
@@ -168,8 +168,7 @@ class Tracker:
             self.seen[rig].fill(np.nan)
 
     def on_plan(self, msg: Message) -> None:
-        q = self.arm.check_configurations(msg.body["q"])
-        self.plan = (msg.body["t0_ns"], msg.body["dt"], q)
+        self.plan = (msg.body["dt"], self.arm.capsule_segments(msg.body["q"]))
 
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
         """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
@@ -209,9 +208,9 @@ class Tracker:
         sces = tracks_to_sces(tracks, radius, self.p.sigma_o, self.p.sigma_w, self.p.r_p, self.p.r_o, orient)
         cpe, total = np.zeros(len(ids)), 0.0
         if self.plan is not None and len(ids):
-            _, dt, q = self.plan
+            dt, caps = self.plan
             observed = np.array([now - tr.last_seen <= self.p.observed_within for tr in tracks])
-            cpe, total = sce_cpe(sces, observed, self.arm.capsule_segments(q), dt, self.p.a_max, self.p.margin)
+            cpe, total = sce_cpe(sces, observed, caps, dt, self.p.a_max, self.p.margin)
         self.node.publish(
             "sces",
             "cease/sces/v1",
