@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from cease_cli.failsafe import measure_failsafe
 
-# measured here: kill ≤ 67 ms, hang ≤ 92 ms (README, heartbeats); the margin is for a loaded test machine
+# measured here: kill ≤ 66 ms, hang ≤ 72 ms (README, 100 Hz heartbeats); the margin is for a loaded test machine
 BOUND_MS = 400.0
 
 
