@@ -176,7 +176,8 @@ class ArmDriver:
         directed form), changing as fast as the joints' accelerations allow (rising at most at ``rate``)."""
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
-        q_next, speed, curve = path[1], np.abs(path[1] - r.q) / dt, np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
+        q_next, path_speed = path[1], np.abs(path[1] - r.q) / dt
+        curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
         caps, ahead = self.arm.capsules_at(r.q), self.arm.capsules_at(q_next)
         x, v, radius, sigma_x, sigma_v = self.sces
         if p.directed:
@@ -188,7 +189,7 @@ class ArmDriver:
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
             target = speed_scale(separation(x, radius, caps), speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
-        change = float(np.min(spare / np.maximum(speed, 1e-9))) * dt
+        change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
         return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))
 
     def check_backend(self) -> None:
