@@ -79,10 +79,9 @@ def directed_speeds(
     velocity ``v``) and the arm's toward it (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each
     motion alone closes the clearance."""
     x, v = np.asarray(x, float), np.asarray(v, float)
-    d = capsule_clearance(x, caps[None])
-    v_h = (d - capsule_clearance(x + v * dt, caps[None])) / dt
-    v_r = (d - capsule_clearance(x, caps_next[None])) / dt
-    return d, np.maximum(v_h, 0.0), np.maximum(v_r, 0.0)
+    points = np.stack([x, x + v * dt, x])  # now; the part moved; the arm moved — in one call
+    d, d_h, d_r = capsule_clearance(points, np.stack([caps, caps, caps_next])[:, None])
+    return d, np.maximum((d - d_h) / dt, 0.0), np.maximum((d - d_r) / dt, 0.0)
 
 
 def directed_scale(
