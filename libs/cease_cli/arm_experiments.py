@@ -40,12 +40,11 @@ def register(kinds: argparse._SubParsersAction) -> None:
 def _run_arm(scenario, policy: str, seed: int, duration: float, ssm: bool = False, perfect: bool = False):
     """One planner run on the lockstep bus; returns the contact metric and the planner's status."""
     from cease_cell.description import CAMPAIGN_SSM
-    from cease_model.ssm import SsmParams
     from cease_sim.avoidance import ContactMetric
     from cease_sim.cell import Cell
     from cease_sim.coverage import run_lockstep
 
-    ssm_params = (CAMPAIGN_SSM or SsmParams(directed=True)) if ssm else None
+    ssm_params = CAMPAIGN_SSM if ssm else None
     cell = Cell(scenario, policy=policy, seed=seed, planner=True, ssm=ssm_params, error_model=not perfect)
     run = run_lockstep(cell, duration, {"contact": lambda node: ContactMetric(node, scenario, cell.arm)})
     return run.observers["contact"], run.status

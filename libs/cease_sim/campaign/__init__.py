@@ -29,8 +29,8 @@ def run_campaign(
 
     seeds = range(seed, seed + n)
     info = {"seeds": [seeds.start, seeds[-1]], "split": split(seeds), "duration_s": duration, "jobs": jobs}
-    ssm = None if CAMPAIGN_SSM is None else asdict(CAMPAIGN_SSM)  # what the cell ran with, reported with the result
-    info["cell"] = {"coos": asdict(DEFAULT_COOS), "ssm": ssm, "octree_decay_s": OctreeParams().decay_s}
+    cell = {"coos": asdict(DEFAULT_COOS), "ssm": asdict(CAMPAIGN_SSM), "octree_decay_s": OctreeParams().decay_s}
+    info["cell"] = cell  # what the cell ran with, reported with the result
     scenes = [write_scene(out, s, duration) for s in seeds]
     work = [Job(s["seed"], p, s["file"], duration) for s in scenes for p in (REFERENCE, *policies)]
     runs = run_all(work, out, jobs, show)

@@ -46,9 +46,8 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
-    base = CAMPAIGN_SSM or SsmParams(directed=True)
-    ssm_set = {k: type(getattr(base, k))(v) for k, v in mine.items() if k != "off"}
-    out["ssm"] = None if mine.get("off") else replace(base, **ssm_set) if mine else CAMPAIGN_SSM
+    ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in mine.items() if k != "off"}
+    out["ssm"] = None if mine.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
     wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
