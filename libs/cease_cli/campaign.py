@@ -18,7 +18,11 @@ def register(kinds: argparse._SubParsersAction) -> None:
     )
     c.add_argument("--n", type=int, default=10, help="number of scenes")
     c.add_argument("--seed", type=int, default=10000, help="the first scene's seed (training < 10000 ≤ evaluation)")
-    c.add_argument("--policies", default="static,fixed,tcp,cease", help="comma-separated: static, fixed, tcp, cease")
+    c.add_argument(
+        "--policies",
+        default="static,fixed,tcp,cease",
+        help="comma-separated: static, fixed, tcp, cease; oracle (CEASE's cell knowing the people: a bound)",
+    )
     c.add_argument("--out", type=Path, default=Path("out/campaign"))
     c.add_argument("--jobs", type=int, default=2, help="parallel processes")
     c.add_argument("--duration", type=float, default=15.0, help="simulated seconds per scene")
@@ -29,7 +33,7 @@ def run_campaign_command(args: argparse.Namespace) -> int:
     from cease_sim.campaign import run_campaign
     from cease_sim.campaign.report import text_table
 
-    names = _policies(args.policies)
+    names = _policies(args.policies, extra=("oracle",))
     if not 1 <= args.n <= 10000:
         raise ValueError(f"--n: must be in [1, 10000], got {args.n}")
     if not 1 <= args.jobs <= 64:

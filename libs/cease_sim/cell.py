@@ -5,7 +5,7 @@ uses (:mod:`cease_cell`). Options of the experiments (policy, planner, SSM, …)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -38,12 +38,15 @@ class Cell:
     watchdog: bool | None = None  # the arm driver's watchdog (default: on with the planner)
     ssm: SsmParams | None = None  # speed and separation monitoring on the arm driver (ISO/TS 15066)
     planning_thread: bool = False  # the planner plans off its service thread (for real-time deployments)
+    oracle: bool = False  # the tracker knows the people exactly (:mod:`.oracle`): a bound, not a policy
+    tracker: dict[str, float] = field(default_factory=dict)  # the tracker's parameters set (deploy file's names)
 
     def deploy_table(self) -> dict[str, Any]:
         """The deploy-file tables this cell amounts to (what ``cease check`` would show for it)."""
         services: dict[str, dict[str, Any]] = {
             "scheduler": {"params": {"policy": self.policy, "rate_hz": self.scheduler_hz}},
             "arm_driver": {"params": {"watchdog": {} if self.watchdog is None else {"enabled": self.watchdog}}},
+            "tracker": {"params": dict(self.tracker)},
         }
         if self.ssm is not None:
             services["arm_driver"]["params"]["ssm"] = dict(self.ssm.__dict__)
@@ -96,7 +99,18 @@ class Cell:
         return self.assembly.fixed_point
 
     def build(self, name: str, instance: str, node: Node) -> object:
-        """The service ``name``/``instance`` on ``node``."""
+        """The service ``name``/``instance`` on ``node`` (the tracker: the oracle's, with ``oracle``)."""
+        if self.oracle and name == "tracker":
+            from cease_cell.builders import tracker_params
+            from cease_model.parts import PARTS
+
+            from .oracle import OracleTracker
+
+            a = self.assembly
+            n_parts = len(self.scenario.people) * len(PARTS)
+            return OracleTracker(
+                node, tracker_params(a, instance), a.arm, a.grids, scenario=self.scenario, n_parts=n_parts
+            )
         return self.assembly.build(name, instance, node)
 
     def services(self) -> list[tuple[str, str]]:

@@ -146,15 +146,12 @@ def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[s
     """Run ``job`` (:class:`.runner.Job`) with :class:`TraceMetric`: its summary, the view shares, and each moving
     contact explained (:meth:`TraceMetric.explain`)."""
     from ..avoidance import ContactMetric
-    from ..cell import Cell
     from ..coverage import CoverageMetric, run_lockstep
     from ..human import PARTS
-    from ..scenario import load_scenario
     from .metrics import ProgressMetric, run_summary
-    from .runner import cell_overrides
+    from .runner import job_cell
 
-    scenario = load_scenario(job.file)
-    cell = Cell(scenario, policy=job.policy, seed=job.seed, planner=True, **cell_overrides(dict(job.params)))
+    scenario, cell = job_cell(job)
     n_parts = len(scenario.people) * len(PARTS)
     observers = {
         "progress": ProgressMetric,

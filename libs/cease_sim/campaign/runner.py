@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 REFERENCE = "reference"  # the run with nobody in the cell (its cameras: the static install)
+ORACLE = "oracle"  # CEASE's cell with a tracker that knows the people exactly (:mod:`cease_sim.oracle`): a bound
 
 
 @dataclass(frozen=True)
@@ -31,42 +32,56 @@ class Job:
 def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
     fields replaced, ``ssm`` from the campaign's :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>``
-    replaced (``ssm.off=1``: none), and the ``Cell`` fields (cast to their type); an unknown name raises
-    ``ValueError``."""
+    replaced (``ssm.off=1``: none), the tracker's ``tracker.<field>``, and the ``Cell`` fields (cast to their
+    type); an unknown name raises ``ValueError``."""
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
     from cease_model.ssm import SsmParams
+    from services.tracker.service import TrackerParams
 
     from ..cell import Cell
 
     coos, cell, ssm = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__, SsmParams.__dataclass_fields__
     mine = {k[4:]: v for k, v in params.items() if k.startswith("ssm.")}
-    unknown = [k for k in params if not k.startswith("ssm.") and k not in coos and k not in cell]
+    tracker = {k[8:]: v for k, v in params.items() if k.startswith("tracker.")}
+    dotted = [k for k in params if k.startswith(("ssm.", "tracker."))]
+    unknown = [k for k in params if k not in dotted and k not in coos and k not in cell]
     unknown += [f"ssm.{k}" for k in mine if k not in ssm and k != "off"]
+    unknown += [f"tracker.{k}" for k in tracker if k not in TrackerParams.__dataclass_fields__]
     if unknown:
         raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
+    if tracker:
+        out["tracker"] = tracker
     ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in mine.items() if k != "off"}
     out["ssm"] = None if mine.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
     wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
 
+def job_cell(job: Job) -> tuple[Any, Any]:
+    """The scene (nobody in it for the reference) and the cell of ``job``: the full loop, the policy's scheduler
+    (the static install's for the reference, CEASE's for the oracle), the setting's overrides."""
+    from ..cell import Cell
+    from ..scenario import load_scenario
+
+    scenario = load_scenario(job.file)
+    if job.policy == REFERENCE:
+        scenario = replace(scenario, people=())
+    policy = {REFERENCE: "static", ORACLE: "cease"}.get(job.policy, job.policy)
+    overrides = cell_overrides(dict(job.params))
+    return scenario, Cell(scenario, policy, job.seed, planner=True, oracle=job.policy == ORACLE, **overrides)
+
+
 def run_job(job: Job) -> dict[str, Any]:
     """One run on the lockstep bus; its metrics (:mod:`.metrics`) with the seed, policy and wall time."""
     from ..avoidance import ContactMetric
-    from ..cell import Cell
     from ..coverage import CoverageMetric, run_lockstep
     from ..human import PARTS
-    from ..scenario import load_scenario
     from .metrics import ProgressMetric, run_summary
 
-    scenario = load_scenario(job.file)
     reference = job.policy == REFERENCE
-    if reference:
-        scenario = replace(scenario, people=())
-    overrides = cell_overrides(dict(job.params))
-    cell = Cell(scenario, policy="static" if reference else job.policy, seed=job.seed, planner=True, **overrides)
+    scenario, cell = job_cell(job)
     observers: dict[str, Callable] = {"progress": ProgressMetric}
     if not reference:
         n_parts = len(scenario.people) * len(PARTS)
