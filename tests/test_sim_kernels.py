@@ -57,8 +57,9 @@ def test_capsules_render_as_on_every_pixel_of_their_rectangle(seed):
     assert np.array_equal(labels, expected_labels)
 
 
-def test_the_noisy_frame_is_the_numpy_form():
-    cam, near = PinholeCamera(), 0.11
+@pytest.mark.parametrize("cam", [PinholeCamera(), PinholeCamera.from_intrinsics(160, 120, 110.5, 109.0, 80.0, 60.0)])
+def test_the_noisy_frame_is_the_numpy_form(cam):
+    near = 0.11
     rng = np.random.default_rng(4)
     depth = rng.uniform(0.0, 3.0, (cam.height, cam.width)).astype(np.float32)
     depth[rng.random(depth.shape) < 0.2] = 0.0
@@ -66,11 +67,11 @@ def test_the_noisy_frame_is_the_numpy_form():
     labels = rng.integers(0, 12, depth.shape).astype(np.uint16)
     for noise in (True, False):
         counts = np.zeros(10, np.int32)
-        sigma = cam.depth_noise_sigma(depth) if noise else np.zeros((0, 0))
+        sigma = cam.depth_noise_sigma(depth)
         normal = np.random.default_rng(1).standard_normal(depth.shape, dtype=np.float32)
-        got = noisy_frame(depth, labels, normal if noise else normal[:0, :0], sigma, near, counts)
+        got = noisy_frame(depth, labels, normal if noise else normal[:0, :0], *cam.depth_noise_factors(), near, counts)
         valid = depth >= near
-        noisy = depth + normal * sigma if noise else depth
+        noisy = depth.astype(float) + normal.astype(float) * sigma.astype(float) if noise else depth
         want = np.where(valid & (noisy >= near), noisy, 0.0).astype(np.float32)
         assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32))
         assert np.array_equal(counts, np.bincount(labels[valid].astype(np.int64), minlength=11)[1:11])

@@ -79,3 +79,10 @@ class PinholeCamera:
     def depth_noise_sigma(self, z: np.ndarray, baseline: float = 0.050, subpixel: float = 0.08) -> np.ndarray:
         """D435-like depth noise ``σ_z = z² · subpixel / (f_px · baseline)`` (DESIGN.md §9)."""
         return np.asarray(z) ** 2 * subpixel / (self.fx * baseline)
+
+    def depth_noise_factors(self, baseline: float = 0.050, subpixel: float = 0.08) -> tuple[np.float32, float, bool]:
+        """``(a, b, single)``: :meth:`depth_noise_sigma` of a float32 image is ``float32(z² · a) / b``, rounded to
+        float32 where ``single`` (a Python ``f_x`` takes the array's type; numpy's float64 makes it float64)."""
+        b = self.fx * baseline
+        single = np.result_type(np.float32, b) == np.float32
+        return np.float32(subpixel), float(np.float32(b) if single else b), bool(single)

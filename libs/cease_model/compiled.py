@@ -28,8 +28,8 @@ def warm_up() -> None:
     cam = PinholeCamera()
     caps = np.array([[1.0, 0.0, -0.2, 1.0, 0.0, 0.2, 0.1]])
     depth, labels = render_depth(cam, np.eye(3), np.zeros(3), caps, [1], np.array([[2.0, -1, -1, 2.1, 1, 1]]), [9])
-    for noise, sigma in ((depth, cam.depth_noise_sigma(depth)), (np.zeros((0, 0), np.float32), np.zeros((0, 0)))):
-        noisy_frame(depth, labels, noise, sigma, 0.1, np.zeros(5, np.int32))
+    for noise in (depth, np.zeros((0, 0), np.float32)):
+        noisy_frame(depth, labels, noise, *cam.depth_noise_factors(), 0.1, np.zeros(5, np.int32))
     depth, labels = (np.frombuffer(a.tobytes(), a.dtype).reshape(a.shape) for a in (depth, labels))  # as received
     part_measurements(cam, depth, labels, depth > 0, np.eye(3), np.zeros(3), 1, {1: 0.0})
     person_sizes(labels, depth > 0, 5, 1)

@@ -248,11 +248,13 @@ def render_depth(
 
 
 @numba.njit(cache=True)
-def noisy_frame(depth, labels, noise, sigma, near, counts):  # pragma: no cover - compiled
+def noisy_frame(depth, labels, noise, sigma_a, sigma_b, single, near, counts):  # pragma: no cover - compiled
     """The frame a camera reports and its ground truth in one pass: ``counts[p − 1]`` += the pixels of label ``p``
-    at or beyond ``near`` (``1 ≤ p ≤ len(counts)``); there depth + ``noise · sigma`` (``noise`` empty: none), 0
-    where that falls short of ``near``. The numpy form's arithmetic: float32 ``depth ≥ near``, the noise added in
-    float64. (The normals come from numpy: numba's generator draws others now and then.)"""
+    at or beyond ``near`` (``1 ≤ p ≤ len(counts)``); there depth + ``noise · σ`` (``noise`` empty: none), 0 where that
+    falls short of ``near``, with ``σ = float32(z² · sigma_a) / sigma_b`` (float32 if ``single``:
+    ``PinholeCamera.depth_noise_factors``, ``depth_noise_sigma`` of the float32 image). The numpy form's arithmetic:
+    float32 ``depth ≥ near``, the noise added in float64. (The normals come from numpy: numba's generator draws
+    others now and then.)"""
     out = np.zeros(depth.shape, np.float32)
     near32 = np.float32(near)
     for i in range(depth.shape[0]):
@@ -266,7 +268,10 @@ def noisy_frame(depth, labels, noise, sigma, near, counts):  # pragma: no cover 
             if noise.size == 0:
                 out[i, j] = z
             else:
-                noisy = np.float64(z) + np.float64(noise[i, j]) * sigma[i, j]
+                sigma = np.float64(np.float32(np.float32(z * z) * sigma_a)) / sigma_b
+                if single:  # the float32 quotient (rounding the float64 one gives it: 53 ≥ 2 · 24 + 2 bits)
+                    sigma = np.float64(np.float32(sigma))
+                noisy = np.float64(z) + np.float64(noise[i, j]) * sigma
                 if noisy >= near:
                     out[i, j] = np.float32(noisy)
     return out

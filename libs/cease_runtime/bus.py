@@ -138,6 +138,7 @@ class Node:
         serve = getattr(transport, "serve_status", None)
         if serve is not None:
             serve(self.key("@status"), self.status_dict)
+        self._put_checked = getattr(transport, "put_checked", None)  # in-process: receivers reuse the checked body
 
     def status_dict(self) -> dict[str, Any]:
         """The counters, and each detail the service added (e.g. a camera's state and last error)."""
@@ -163,9 +164,13 @@ class Node:
         so a service never sends what receivers must reject (raises :class:`SchemaError`)."""
         seq = self._seq.get(topic, 0) + 1
         payload = encode(Envelope(schema, seq, self.now_ns(), self.src, body))
-        self.registry.check(schema, decode(payload).body)
+        env = decode(payload)
+        checked = self.registry.check(schema, env.body)
         self._seq[topic] = seq
-        self.transport.put(self.key(topic), payload, qos, schema)
+        if self._put_checked is None:
+            self.transport.put(self.key(topic), payload, qos, schema)
+        else:
+            self._put_checked(self.key(topic), payload, qos, env, checked)
         self.status.published += 1
 
     def subscribe(
@@ -175,10 +180,16 @@ class Node:
         invalid ones are counted by reason and logged with the key, never passed on."""
         pattern = key(self.cell, service, instance, topic)
         checked = getattr(self.transport, "checked", None)  # in-process: the publisher's check stands
+        received = getattr(self.transport, "received", None)  # … and its decoded, checked body is shared
 
         def deliver(concrete: str, payload: bytes) -> None:
             self.status.received += 1
             self.status.by_key[concrete] += 1
+            hit = None if received is None else received(payload, schema)
+            if hit is not None:
+                env, body = hit
+                self.run(handler, Message(concrete, env.schema, env.seq, env.stamp_ns, env.src, dict(body)), concrete)
+                return
             try:
                 env = decode(payload)
                 if env.schema != schema:

@@ -31,8 +31,10 @@ class FieldError(ValueError):
 
 
 @functools.lru_cache(maxsize=256)
-def _dtype(text: str) -> np.dtype:
-    return np.dtype(text)
+def _dtype(text: str) -> tuple[np.dtype, str, bool]:
+    """A dtype, its ``str`` and whether it is a float (what an array check asks of it, worked out once)."""
+    dtype = np.dtype(text)
+    return dtype, dtype.str, dtype.kind == "f"
 
 
 def _array_check(name: str, spec: dict[str, Any]) -> Check:
@@ -46,24 +48,24 @@ def _array_check(name: str, spec: dict[str, Any]) -> Check:
         if not isinstance(value, dict) or value.keys() != ARRAY_KEYS:
             raise FieldError(name, "expected an array map {dtype, shape, data}")
         try:
-            dtype = _dtype(value["dtype"])
+            dtype, text, floating = _dtype(value["dtype"])
             dims = tuple([int(s) for s in value["shape"]])
         except (TypeError, ValueError) as exc:
             raise FieldError(name, f"bad array: {exc}") from None
         data = value["data"]
         if not isinstance(data, _BYTES):
             raise FieldError(name, f"bad array: data must be bytes, got {type(data).__name__}")
-        if dtypes and dtype.str not in dtypes:
+        if dtypes and text not in dtypes:
             raise FieldError(name, f"dtype {dtype.name} not in {spec['dtype']}")
         size = math.prod(dims)
         if size * dtype.itemsize != len(data) or min(dims, default=0) < 0:
-            raise FieldError(name, f"bad array: shape {list(dims)} × {dtype.str} does not match {len(data)} bytes")
+            raise FieldError(name, f"bad array: shape {list(dims)} × {text} does not match {len(data)} bytes")
         if not fits(dims):
             raise FieldError(name, f"shape {list(dims)} does not match {shape}")
         if max_elements is not None and size > max_elements:
             raise FieldError(name, f"{size} elements, more than {max_elements}")
-        arr = np.frombuffer(data, dtype=dtype).reshape(dims)
-        if finite and dtype.kind == "f" and not np.isfinite(arr).all():
+        arr = np.frombuffer(data, dtype).reshape(dims)
+        if finite and floating and np.count_nonzero(np.isfinite(arr)) != size:
             raise FieldError(name, "contains NaN or inf")
         return arr
 
@@ -143,6 +145,7 @@ def compile_schema(schema: dict[str, Any]) -> Check | None:
             return None
         fields[name] = check
     required = list(schema.get("required", []))
+    names = frozenset(fields)
 
     def check_body(body: Any) -> dict[str, Any]:
         if not isinstance(body, dict):
@@ -150,8 +153,8 @@ def compile_schema(schema: dict[str, Any]) -> Check | None:
         for name in required:
             if name not in body:
                 raise FieldError("(root)", f"{name!r} is a required property")
-        extra = body.keys() - fields.keys()
-        if extra:
+        if not body.keys() <= names:
+            extra = body.keys() - names
             raise FieldError("(root)", f"additional properties are not allowed ({', '.join(sorted(map(str, extra)))})")
         return {name: fields[name](value) for name, value in body.items()}
 

@@ -2,7 +2,9 @@
 
 Every service of a run lives in one process; a put is delivered to each matching listener at the same simulated
 instant, after every event already due (FIFO among equal times), through the real codec. The publishing Node checked
-the very bytes against their schema; receivers ask :meth:`LockstepTransport.checked` and skip checking them again.
+the very bytes against their schema; receivers ask :meth:`LockstepTransport.checked` and skip checking them again, or
+take the publisher's decoded and checked envelope and body from :meth:`LockstepTransport.received` (published with
+:meth:`LockstepTransport.put_checked`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from collections.abc import Callable
 from itertools import count
 
 from .bus import QoS, key_matches
+from .codec import Envelope
 
 
 class LockstepTransport:
@@ -28,7 +31,7 @@ class LockstepTransport:
         self.puts = 0
         self._raw_listeners: list[tuple[str, Callable[[str, bytes, bytes | None], None]]] = []
         self.tokens: set[str] = set()
-        self._checked: dict[int, list] = {}  # id(payload) → [payload, schema, deliveries left]
+        self._checked: dict[int, list] = {}  # id(payload) → [payload, schema, deliveries left, (envelope, body)]
 
     def now_ns(self) -> int:
         return self._now
@@ -37,13 +40,21 @@ class LockstepTransport:
         heapq.heappush(self._queue, (max(t_ns, self._now), next(self._order), callback))
 
     def put(self, key: str, payload: bytes, qos: QoS, schema: str = "") -> None:
+        self._put(key, payload, schema, None)
+
+    def put_checked(self, key: str, payload: bytes, qos: QoS, env: Envelope, body: dict) -> None:
+        """:meth:`put` of bytes the publisher decoded to ``env`` and checked against ``env.schema`` into ``body``
+        (arrays as numpy): receivers take them from :meth:`received` instead of decoding and converting again."""
+        self._put(key, payload, env.schema, (env, body))
+
+    def _put(self, key: str, payload: bytes, schema: str, decoded: tuple[Envelope, dict] | None) -> None:
         self.puts += 1
         listeners = self._match_cache.get(key)
         if listeners is None:
             listeners = [d for pattern, d in self._listeners if key_matches(pattern, key)]
             self._match_cache[key] = listeners
         if schema and listeners:
-            self._checked[id(payload)] = [payload, schema, len(listeners)]
+            self._checked[id(payload)] = [payload, schema, len(listeners), decoded]
         for deliver in listeners:
             self.at(self._now, lambda d=deliver: self._deliver(d, key, payload))
 
@@ -61,6 +72,14 @@ class LockstepTransport:
         """Whether the publisher checked exactly these bytes against ``schema`` (they are still being delivered)."""
         entry = self._checked.get(id(payload))
         return entry is not None and entry[0] is payload and entry[1] == schema
+
+    def received(self, payload: bytes, schema: str) -> tuple[Envelope, dict] | None:
+        """The envelope and checked body of bytes being delivered, when published with :meth:`put_checked` and
+        ``schema`` (else ``None``: decode and check them)."""
+        entry = self._checked.get(id(payload))
+        if entry is None or entry[0] is not payload or entry[1] != schema:
+            return None
+        return entry[3]
 
     def listen(self, pattern: str, deliver: Callable[[str, bytes], None], qos: QoS) -> None:
         self._listeners.append((pattern, deliver))

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from cease_model.candidates import ServoLimits, servo_step
+from cease_model.candidates import ServoLimits
 
 
 class SimulatedHead:
@@ -40,11 +41,11 @@ class SimulatedHead:
 
     def step(self, dt: float) -> None:
         """Advance the motors by ``dt`` seconds; the camera follows outside the backlash dead band."""
-        self.motor, self.velocity = servo_step(
-            self.motor, self.velocity, self.goal, dt, self.limits, self.lower, self.upper
-        )
-        half = self.backlash / 2
-        self.camera = np.clip(self.camera, self.motor - half, self.motor + half)
+        lim = self.limits
+        self.motor, self.velocity, self.camera = _step(
+            self.motor, self.velocity, self.goal, self.camera, dt, lim.speed, lim.accel, self.lower, self.upper,
+            self.backlash / 2,
+        )  # fmt: skip
 
     def read(self) -> np.ndarray:
         """Encoder angles: the motor angles quantised to whole steps."""
@@ -52,6 +53,45 @@ class SimulatedHead:
 
     def truth(self) -> np.ndarray:
         return self.camera.copy()
+
+
+@numba.njit(cache=True, inline="always")
+def _max(a, b):  # pragma: no cover - compiled
+    """``np.maximum`` of two floats: a tie (±0) gives the second, NaN propagates."""
+    return a if a > b or a != a else b
+
+
+@numba.njit(cache=True, inline="always")
+def _min(a, b):  # pragma: no cover - compiled
+    """``np.minimum`` of two floats: a tie (±0) gives the second, NaN propagates."""
+    return a if a < b or a != a else b
+
+
+@numba.njit(cache=True, inline="always")
+def _braking_speed(dist, dv, dt):  # pragma: no cover - compiled
+    """``candidates.braking_speed`` of one value, in its order of operations."""
+    d = _max(dist, 0.0)
+    m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
+    return _min((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
+
+
+@numba.njit(cache=True)
+def _step(motor, velocity, goal, camera, dt, speed, accel, lower, upper, half):  # pragma: no cover - compiled
+    """:meth:`SimulatedHead.step` in one pass: ``candidates.servo_step``, then the camera clipped to the backlash
+    band around the motors; new ``(motor, velocity, camera)`` arrays, numpy's results to the bit."""
+    n = len(motor)
+    pos, vel, cam = np.empty(n), np.empty(n), np.empty(n)
+    dv = accel * dt
+    for a in range(n):
+        lo, hi, p, v = lower[a], upper[a], motor[a], velocity[a]
+        err = _min(_max(goal[a], lo), hi) - p
+        sign = 1.0 if err > 0 else (-1.0 if err < 0 else (err if err != err else 0.0))
+        want = sign * _min(_braking_speed(abs(err), dv, dt), speed)
+        want = _min(_max(want, -_braking_speed(p - lo, dv, dt)), _braking_speed(hi - p, dv, dt))
+        vel[a] = v + min(max(want - v, -dv), dv)
+        pos[a] = _min(_max(p + vel[a] * dt, lo), hi)
+        cam[a] = _min(_max(camera[a], pos[a] - half), pos[a] + half)
+    return pos, vel, cam
 
 
 @dataclass(frozen=True)

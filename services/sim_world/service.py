@@ -20,7 +20,7 @@ from services.sim_world.rigs import SimRig
 
 ARM_LABEL = 200
 BOX_LABEL = 100
-_NO_NOISE, _NO_SIGMA = np.zeros((0, 0), np.float32), np.zeros((0, 0))
+_NO_NOISE = np.zeros((0, 0), np.float32)
 
 
 @dataclass(frozen=True)
@@ -86,11 +86,8 @@ class SimWorld:
         n_parts = len(sc.people) * len(PARTS)
         counts = np.zeros((len(self.p.rigs), n_parts), np.int32)
         for r, (rig, (depth, labels)) in enumerate(zip(self.p.rigs, images, strict=True)):
-            noise, sigma = _NO_NOISE, _NO_SIGMA
-            if rig.noise:
-                sigma = rig.camera.depth_noise_sigma(depth)
-                noise = self.rng.standard_normal(depth.shape, dtype=np.float32)
-            noisy = noisy_frame(depth, labels, noise, sigma, rig.geometry.near, counts[r])
+            noise = self.rng.standard_normal(depth.shape, dtype=np.float32) if rig.noise else _NO_NOISE
+            noisy = noisy_frame(depth, labels, noise, *rig.camera.depth_noise_factors(), rig.geometry.near, counts[r])
             self.node.publish(
                 f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels}
             )
