@@ -56,3 +56,16 @@ def test_overrides_reach_the_coos_parameters_and_the_cell():
         cell_overrides({"nope": 1.0})
     with pytest.raises(ValueError, match="unknown parameter 'ssm.nope'"):
         cell_overrides({"ssm.nope": 1.0})
+    assert cell_overrides({"tracker.drop_after": 4.0})["tracker"] == {"drop_after": 4.0}
+    with pytest.raises(ValueError, match="unknown parameter 'tracker.nope'"):
+        cell_overrides({"tracker.nope": 1.0})
+
+
+def test_a_tracker_override_reaches_the_tracker():
+    from cease_cell.builders import tracker_params
+    from cease_sim.cell import Cell
+    from cease_sim.scenario import load_scenario
+
+    cell = Cell(load_scenario("exp1"), tracker={"drop_after": 4.0})
+    assert tracker_params(cell.assembly, "main").drop_after == 4.0
+    assert tracker_params(Cell(load_scenario("exp1")).assembly, "main").drop_after == 2.0

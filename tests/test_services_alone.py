@@ -207,3 +207,25 @@ def test_a_stray_detection_is_not_published_three_agreeing_ones_are(cell):
     published = [m.stamp_ns * 1e-9 for m in sces if len(m.body["ids"])]
     # from the third on (+ the 10 ms the tracker waits for the right rig)
     assert published and min(published) == pytest.approx(1.02 + 0.066 + 0.01, abs=1e-3)
+
+
+def _feed_left(b: Bench, at: float, x) -> None:
+    b.feed(at, "perception", "left", "observations", "cease/observations/v1", _observation("left", BODY, x, 1e-4))
+
+
+def test_a_lost_track_seen_again_elsewhere_is_tentative_and_one_unmeasured_long_is_dropped(cell):
+    b = Bench(cell, "tracker", "main")
+    here, there = np.array([1.0, 0.0, 0.3]), np.array([0.3, -1.5, 0.3])
+    for k in range(4):
+        _feed_left(b, 0.02 + 0.033 * k, here)
+    _feed_left(b, 1.5, there)  # unmeasured for 1.4 s (> regate_after): a false detection there must not move it
+    for k in range(3):
+        _feed_left(b, 2.1 + 0.033 * k, there)  # ... three agreeing ones do
+    sces = b.published("sces", "cease/sces/v1", 4.5)
+    ids_at = {round(m.stamp_ns * 1e-9, 3): m.body["ids"].tolist() for m in sces}
+    assert ids_at[1.4] == [BODY] and ids_at[1.6] == [] and ids_at[2.0] == []  # the stray one: not published
+    shown = [m for m in sces if m.stamp_ns * 1e-9 > 2.1 and len(m.body["ids"])]
+    assert min(m.stamp_ns * 1e-9 for m in shown) == pytest.approx(2.1 + 0.066 + 0.01, abs=1e-3)
+    np.testing.assert_allclose(shown[0].body["x"][0], there, atol=0.01)
+    assert ids_at[4.1] == [BODY] and ids_at[4.2] == []  # 2 s (drop_after) after its last measurement: gone
+    assert b.service.dropped == 1

@@ -36,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="NAME=V1,V2",
-        help="a Cell field (scheduler_hz, min_pixels) or CoosParams field (gamma, alpha, smooth_sigma, a_max, ...)",
+        help="a Cell field (scheduler_hz, min_pixels), a CoosParams field (gamma, alpha, smooth_sigma, a_max, ...), "
+        "ssm.<field> or tracker.<field>",
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
     sweep.add_argument(
@@ -123,16 +124,20 @@ def run_coverage_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _grid(specs: list[str]) -> list[dict[str, float]]:
+def _grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
+    """The settings of ``--param`` specs; on a campaign also ``ssm.<field>`` and ``tracker.<field>``."""
     import itertools
 
     from cease_model.coos import CoosParams
+    from cease_sim.campaign.runner import cell_overrides
     from cease_sim.cell import Cell
 
     axes = []
     for spec in specs:
         name, _, values = spec.partition("=")
-        if name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
+        if campaign and name.startswith(("ssm.", "tracker.")):
+            cell_overrides({name: 1.0})  # raises for an unknown field
+        elif name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
             raise ValueError(f"--param: unknown parameter {name!r}")
         try:
             axes.append([(name, float(v)) for v in values.split(",")])
@@ -146,7 +151,7 @@ def run_campaign_sweep(args: argparse.Namespace) -> int:
     from cease_sim.campaign.sweep import sweep_campaign, sweep_line, training_scenes
 
     seeds = training_scenes(args.campaign_seed, args.n)
-    grid = _grid(args.param)
+    grid = _grid(args.param, campaign=True)
     print(f"sweep: {len(grid)} settings × scenes {seeds.start}…{seeds[-1]} (training), cease, {args.duration:g} s")
     rows = sweep_campaign(args.out, seeds, grid, args.duration, args.jobs)
     print("best first (fewest moving contacts, productivity ≥ 0.8, worst family's coverage, mean coverage):")

@@ -30,7 +30,9 @@ class TrackerParams:
     sigma_o: float = 0.2
     sigma_w: float = 0.5
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
-    regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is
+    regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
+    # tentative again: a false detection must not move a lost track beside the arm)
+    drop_after: float = 2.0  # s: a track unmeasured this long is dropped; the safe region covers what is unseen
     reseed_after: int = 3  # this many measurements of a part in a row outside its gate: the track is lost, restart
     confirm_after: int = 3  # a part's first track is published once this many measurements agreed ...
     confirm_within: float = 0.5  # ... within this long (s); else it starts over
@@ -53,8 +55,14 @@ class Tracker:
         self.gated = 0  # measurements outside their track's gate
         self.gated_run: dict[int, int] = {}  # per part: measurements in a row outside the gate
         self.reseeded = 0
+        self.dropped = 0  # tracks forgotten after ``drop_after`` unmeasured
         self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
-        node.details["tracker"] = lambda: {"gated": self.gated, "reseeded": self.reseeded, "tracks": len(self.tracks)}
+        node.details["tracker"] = lambda: {
+            "gated": self.gated,
+            "reseeded": self.reseeded,
+            "dropped": self.dropped,
+            "tracks": len(self.tracks),
+        }
         self.depth = {rig: initial_safe_region(grids[rig], params.d_max) for rig in params.rigs}
         self.update = {
             rig: t_s(self.depth[rig], grids[rig], params.v_max, 1e-3, np.full(grids[rig].size, params.d_max))
@@ -119,10 +127,10 @@ class Tracker:
             return
         self.gated_run[pid] = 0
         if stale:
-            self.tracks[pid] = new_track(z, r, t, self.p.sigma_v0)
-        else:
-            mean, cov = kf_update(mean, cov, z, r)
-            self.tracks[pid] = TrackState(mean, cov, t, t)
+            self.tracks[pid], self.tentative[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t)
+            return
+        mean, cov = kf_update(mean, cov, z, r)
+        self.tracks[pid] = TrackState(mean, cov, t, t)
         if count:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
@@ -170,8 +178,19 @@ class Tracker:
     def on_plan(self, msg: Message) -> None:
         self.plan = (msg.body["dt"], self.arm.capsule_segments(msg.body["q"]))
 
+    def drop_lost(self, now: float) -> None:
+        """Forget the tracks unmeasured for ``drop_after``: their envelopes would have grown over the whole cell
+        (stopping the arm under SSM for a part that left, or for a false detection); where a person may be unseen
+        the safe region's potential SCEs stand for them (paper §IV-C)."""
+        for pid in [i for i, tr in self.tracks.items() if now - tr.last_seen > self.p.drop_after]:
+            del self.tracks[pid]
+            self.tentative.pop(pid, None)
+            self.gated_run.pop(pid, None)
+            self.dropped += 1
+
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
         """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
+        self.drop_lost(now)
         ids, out = sorted(set(self.tracks) - set(self.tentative)), []
         for pid in ids:
             tr = self.tracks[pid]
