@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="NAME=V1,V2",
         help="a Cell field (scheduler_hz, min_pixels), a CoosParams field (gamma, alpha, smooth_sigma, a_max, ...), "
-        "ssm.<field> or tracker.<field>",
+        "ssm.<field>, tracker.<field> or potentials.<field>",
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
     sweep.add_argument(
@@ -125,7 +125,7 @@ def run_coverage_command(args: argparse.Namespace) -> int:
 
 
 def _grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
-    """The settings of ``--param`` specs; on a campaign also ``ssm.<field>`` and ``tracker.<field>``."""
+    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.`` and ``potentials.<field>``."""
     import itertools
 
     from cease_model.coos import CoosParams
@@ -135,7 +135,7 @@ def _grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
     axes = []
     for spec in specs:
         name, _, values = spec.partition("=")
-        if campaign and name.startswith(("ssm.", "tracker.")):
+        if campaign and "." in name:
             cell_overrides({name: 1.0})  # raises for an unknown field
         elif name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
             raise ValueError(f"--param: unknown parameter {name!r}")

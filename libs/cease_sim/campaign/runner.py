@@ -31,31 +31,39 @@ class Job:
 
 def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
-    fields replaced, ``ssm`` from the campaign's :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>``
-    replaced (``ssm.off=1``: none), the tracker's ``tracker.<field>``, and the ``Cell`` fields (cast to their
-    type); an unknown name raises ``ValueError``."""
+    fields (and its potentials' ``potentials.<field>``) replaced, ``ssm`` from the campaign's
+    :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>`` replaced (``ssm.off=1``: none), the tracker's
+    ``tracker.<field>``, and the ``Cell`` fields (cast to their type); an unknown name raises ``ValueError``."""
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
+    from cease_model.safe_region import PotentialParams
     from cease_model.ssm import SsmParams
     from services.tracker.service import TrackerParams
 
     from ..cell import Cell
 
-    coos, cell, ssm = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__, SsmParams.__dataclass_fields__
-    mine = {k[4:]: v for k, v in params.items() if k.startswith("ssm.")}
-    tracker = {k[8:]: v for k, v in params.items() if k.startswith("tracker.")}
-    dotted = [k for k in params if k.startswith(("ssm.", "tracker."))]
-    unknown = [k for k in params if k not in dotted and k not in coos and k not in cell]
-    unknown += [f"ssm.{k}" for k in mine if k not in ssm and k != "off"]
-    unknown += [f"tracker.{k}" for k in tracker if k not in TrackerParams.__dataclass_fields__]
+    known = {
+        "ssm.": {*SsmParams.__dataclass_fields__, "off"},
+        "tracker.": set(TrackerParams.__dataclass_fields__),
+        "potentials.": set(PotentialParams.__dataclass_fields__),
+    }
+    group = {p: {k[len(p) :]: v for k, v in params.items() if k.startswith(p)} for p in known}
+    coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
+    unknown = [k for k in params if "." not in k and k not in coos and k not in cell]
+    unknown += [k for k in params if "." in k and not any(k.startswith(p) for p in known)]
+    unknown += [p + k for p, g in group.items() for k in g if k not in known[p]]
     if unknown:
         raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
-    if tracker:
-        out["tracker"] = tracker
-    ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in mine.items() if k != "off"}
-    out["ssm"] = None if mine.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
+    if group["tracker."]:
+        out["tracker"] = group["tracker."]
+    ssm = group["ssm."]
+    ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in ssm.items() if k != "off"}
+    out["ssm"] = None if ssm.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
     wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
+    pots = DEFAULT_COOS.potentials
+    if group["potentials."]:
+        wanted["potentials"] = replace(pots, **{k: type(getattr(pots, k))(v) for k, v in group["potentials."].items()})
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
 
