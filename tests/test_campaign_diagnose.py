@@ -5,9 +5,9 @@ import pytest
 
 from cease_model.arm import load_jaka_zu7
 from cease_model.cell import default_coos
-from cease_sim.campaign.diagnose import TraceMetric, part_centres, touching_part
+from cease_sim.campaign.diagnose import TraceMetric, touching_part
 from cease_sim.campaign.scenes import draw_scene
-from cease_sim.scenario import build_scenario
+from cease_sim.scenario import build_scenario, part_centres
 
 
 class _Node:

@@ -2,11 +2,10 @@
 
 import numpy as np
 
-from cease_sim.campaign.diagnose import part_centres
 from cease_sim.cell import Cell
 from cease_sim.coverage import run_lockstep
 from cease_sim.human import PARTS
-from cease_sim.scenario import load_scenario
+from cease_sim.scenario import load_scenario, part_centres
 
 
 def test_the_oracle_publishes_every_part_where_it_truly_is_on_the_cameras_clock():

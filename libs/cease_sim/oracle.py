@@ -12,8 +12,7 @@ from cease_model.tracking import TrackState
 from cease_runtime.bus import Message
 from services.tracker.service import Tracker
 
-from .campaign.diagnose import part_centres
-from .scenario import Scenario
+from .scenario import Scenario, part_centres
 
 SIGMA = 1e-3  # m, m/s: the oracle's position and velocity standard deviations
 DT = 0.01  # s: the central difference of the true centres that is each part's velocity

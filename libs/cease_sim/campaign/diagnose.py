@@ -19,17 +19,7 @@ import numpy as np
 
 from cease_runtime.bus import Message, Node, QoS
 
-from ..scenario import Scenario
-
-
-def part_centres(scenario: Scenario, t: float, n_parts: int) -> np.ndarray:
-    """Every part's centre ``(n_parts, 3)`` at ``t`` (the mean of its capsules' axis end points)."""
-    caps, labels = scenario.shapes(t)
-    out = np.zeros((n_parts, 3))
-    for k in range(n_parts):
-        mine = caps[labels == k + 1]
-        out[k] = mine[:, :6].reshape(-1, 3).mean(axis=0) if len(mine) else np.nan
-    return out
+from ..scenario import Scenario, part_centres
 
 
 @dataclass
