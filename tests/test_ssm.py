@@ -80,10 +80,30 @@ def test_directed_speeds_are_the_closing_rates():
     x = np.array([[0.5, 1.0, 0.0], [0.5, -1.0, 0.0]])
     v = np.array([[0.0, -1.0, 0.0], [0.3, -1.0, 0.0]])  # the first comes at 1 m/s, the second goes away
     moved = caps + np.array([0, 0.02, 0, 0, 0.02, 0, 0])  # the link moves 2 cm toward +y in 10 ms: 2 m/s
-    d, v_h, v_r = directed_speeds(x, v, caps, moved, 0.01)
+    d, v_h, v_r = directed_speeds(np.stack([x, x], axis=1), np.stack([v, v], axis=1), caps, moved, 0.01)
     np.testing.assert_allclose(d, [0.9, 0.9])
     np.testing.assert_allclose(v_h, [1.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(v_r, [2.0, 0.0], atol=1e-9)
+
+
+def test_a_limb_between_two_tracked_parts_is_an_envelope_too():
+    from cease_model.parts import DEFAULT_PARTS, limb_links
+    from cease_model.ssm import directed_speeds, limb_envelopes
+
+    links = limb_links(DEFAULT_PARTS, 2)
+    assert links[:4] == ((1, 2), (2, 3), (1, 4), (4, 5)) and links[4] == (6, 7)
+    # a forearm across a link: the arm's centre 0.25 m to one side, the hand's 0.25 m to the other
+    ids = np.array([2, 3, 9])
+    x = np.array([[0.5, 0.25, 0.0], [0.5, -0.25, 0.0], [3.0, 0.0, 0.0]])
+    v = np.array([[0.0, -1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 0.0]])
+    radius, sigma = np.array([0.05, 0.05, 0.05]), np.array([0.01, 0.03, 0.02])
+    seg, vel, (r, s) = limb_envelopes(ids, x, v, (radius, sigma), links)
+    assert seg.shape == (4, 2, 3) and r.tolist() == [0.05] * 4 and s.tolist() == [0.01, 0.03, 0.02, 0.03]
+    np.testing.assert_array_equal(seg[3], x[:2])  # RA–RH; part 9's partner (8) is not tracked: no link
+    caps = np.array([[0.5, 0, -1, 0.5, 0, 1, 0.05]])  # a link along z through the forearm's middle
+    d, v_h, _ = directed_speeds(seg, vel, caps, caps, 0.01)
+    np.testing.assert_allclose(d - r, [0.15, 0.15, 2.4, -0.1])  # the spheres see 15 cm; the limb overlaps
+    assert v_h[3] == 0.0  # sliding along itself, the limb does not close on the link
 
 
 def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():

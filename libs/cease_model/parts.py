@@ -35,3 +35,16 @@ def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
 def part_table(parts: tuple[Part, ...], people: int, attribute: str) -> dict[int, Any]:
     """``{part id: value}`` of ``attribute`` (``radius``, ``surface_offset``, ``rest_axis``) for ``people`` people."""
     return {part_label(i, k, len(parts)): getattr(p, attribute) for i in range(people) for k, p in enumerate(parts)}
+
+
+# the tracked parts a person's limbs join: a link between two tracked centres lies along the limb (a forearm
+# between the arm's and the hand's centres, an upper arm near the body's and the arm's), so SSM keeps the links too
+LIMB_LINKS = (("Body", "RA"), ("RA", "RH"), ("Body", "LA"), ("LA", "LH"))
+
+
+def limb_links(parts: tuple[Part, ...], people: int) -> tuple[tuple[int, int], ...]:
+    """The part id pairs of :data:`LIMB_LINKS` for ``people`` people (pairs of names ``parts`` lacks are left out)."""
+    index = {p.name: k for k, p in enumerate(parts)}
+    pairs = [(index[a], index[b]) for a, b in LIMB_LINKS if a in index and b in index]
+    n = len(parts)
+    return tuple((part_label(i, a, n), part_label(i, b, n)) for i in range(people) for a, b in pairs)

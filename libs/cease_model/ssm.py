@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import capsule_clearance
+from .geometry import capsule_clearance, segment_segment_distance
 
 
 @dataclass(frozen=True)
@@ -72,15 +72,34 @@ def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -
     return v0 * t + 0.5 * a_h * t1**2 + a_h * t1 * (t - t1)
 
 
-def directed_speeds(
-    x: np.ndarray, v: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per part ``(K,)``: clearance of its centre to the arm's capsules ``(C, 7)``, its speed toward the arm (from its
-    velocity ``v``) and the arm's toward it (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each
-    motion alone closes the clearance."""
+def limb_envelopes(
+    ids: np.ndarray, x: np.ndarray, v: np.ndarray, fields: tuple[np.ndarray, ...], links: tuple[tuple[int, int], ...]
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    """The SCEs as segments ``(K + L, 2, 3)`` for SSM: each SCE a point segment, and a segment between the centres
+    of each of ``links`` (part id pairs) both tracked — the limb between them. End velocities alike; ``fields``
+    (per SCE, e.g. radius and standard deviations) per segment: a link takes the smaller radius and the larger
+    deviations (``fields[0]`` the radius, the rest deviations)."""
     x, v = np.asarray(x, float), np.asarray(v, float)
-    points = np.stack([x, x + v * dt, x])  # now; the part moved; the arm moved — in one call
-    d, d_h, d_r = capsule_clearance(points, np.stack([caps, caps, caps_next])[:, None])
+    row = {int(i): k for k, i in enumerate(ids)}
+    pairs = np.array([(row[a], row[b]) for a, b in links if a in row and b in row], int).reshape(-1, 2)
+    seg = np.concatenate([np.stack([x, x], axis=1), x[pairs]])
+    vel = np.concatenate([np.stack([v, v], axis=1), v[pairs]])
+    radius = np.concatenate([fields[0], np.min(fields[0][pairs], axis=1, initial=np.inf)])
+    rest = [np.concatenate([f, np.max(f[pairs], axis=1, initial=0.0)]) for f in fields[1:]]
+    return seg, vel, (radius, *rest)
+
+
+def directed_speeds(
+    seg: np.ndarray, vel: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per envelope segment ``(K, 2, 3)`` (a part's centre twice, or a limb's two ends): clearance of the segment to
+    the arm's capsules ``(C, 7)``, its speed toward the arm (ends moving at ``vel``) and the arm's toward it
+    (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each motion alone closes the clearance."""
+    seg, vel = np.asarray(seg, float), np.asarray(vel, float)
+    ends = np.stack([seg, seg + vel * dt, seg])[:, :, None]  # now; the part moved; the arm moved — in one call
+    arm = np.stack([caps, caps, caps_next])[:, None]
+    gap = segment_segment_distance(ends[..., 0, :], ends[..., 1, :], arm[..., 0:3], arm[..., 3:6]) - arm[..., 6]
+    d, d_h, d_r = np.min(gap, axis=-1)
     return d, np.maximum((d - d_h) / dt, 0.0), np.maximum((d - d_r) / dt, 0.0)
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import SsmParams, directed_scale, directed_speeds, separation, speed_scale
+from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_envelopes, separation, speed_scale
 from cease_model.trajectory import SampledTrajectory
 from cease_runtime.bus import Message, Node, QoS
 
@@ -40,6 +40,7 @@ class ArmDriverParams:
     speed_tolerance: float = 0.25  # rad/s: and from its speed (about what the acceleration limit gives in 60 ms)
     watchdog: WatchdogParams = field(default_factory=WatchdogParams)
     ssm: SsmParams | None = None  # speed and separation monitoring (ISO/TS 15066) from the tracked SCEs
+    limbs: tuple[tuple[int, int], ...] = ()  # part id pairs whose limb SSM keeps between their centres (the cell's)
 
 
 class ArmDriver:
@@ -57,7 +58,7 @@ class ArmDriver:
         self.reason = "start" if params.task is None else ""
         self.refused: tuple[int, str] = (0, "")
         self.k = 1.0  # the speed scale (1 without SSM)
-        self.sces: tuple[np.ndarray, ...] = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+        self.sces: tuple[np.ndarray, ...] = (np.zeros(0, int), *[np.zeros((0, 3))] * 2, *[np.zeros(0)] * 3)
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
@@ -77,13 +78,13 @@ class ArmDriver:
         self.backend.close()
 
     def on_sces(self, msg: Message) -> None:
-        """Keep each SCE's centre, velocity, radius and position and speed standard deviations (SSM's input)."""
+        """Keep each SCE's id, centre, velocity, radius and position and speed standard deviations (SSM's input)."""
         b = msg.body
         for name in ("v", "radius", "cov"):
             if len(b[name]) != len(b["x"]):
                 raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
         sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
-        self.sces = (b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
+        self.sces = (b["ids"], b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -179,15 +180,16 @@ class ArmDriver:
         q_next, path_speed = path[1], np.abs(path[1] - r.q) / dt
         curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
         caps, ahead = self.arm.capsules_at(r.q), self.arm.capsules_at(q_next)
-        x, v, radius, sigma_x, sigma_v = self.sces
+        ids, x, v, *fields = self.sces
         if p.directed:
             t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
-            d, v_h, v_r = directed_speeds(x, v, caps, ahead, dt)
+            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(ids, x, v, tuple(fields), self.p.limbs)
+            d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
             target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-            target = speed_scale(separation(x, radius, caps), speed, p)
+            target = speed_scale(separation(x, fields[0], caps), speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
         return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))
