@@ -200,3 +200,19 @@ def test_back_projection_is_the_numpy_form():
     mask = depth > 1.0
     want = centre + (CAM.rays[mask] * depth[mask][:, None]) @ rot.T
     assert np.array_equal(back_project(CAM, depth, rot, centre, mask), want)
+
+
+def test_the_compiled_segment_clearance_is_the_numpy_segment_distance_minimised():
+    from cease_model.geometry import segment_segment_distance
+    from cease_model.scene_kernels import segment_clearance
+
+    rng = np.random.default_rng(7)
+    seg = rng.uniform(-1, 1, (3, 9, 2, 3))
+    seg[:, :4, 1] = seg[:, :4, 0]  # points (a part's centre) as well as limbs
+    caps = np.concatenate([rng.uniform(-1, 1, (3, 6, 6)), rng.uniform(0.02, 0.1, (3, 6, 1))], axis=-1)
+    caps[:, 0, 3:6] = caps[:, 0, 0:3]  # a sphere among the capsules
+    a, b = seg[:, :, None, 0], seg[:, :, None, 1]
+    want = np.min(
+        segment_segment_distance(a, b, caps[:, None, :, 0:3], caps[:, None, :, 3:6]) - caps[:, None, :, 6], -1
+    )
+    np.testing.assert_allclose(segment_clearance(seg, caps), want, rtol=0, atol=1e-12)

@@ -176,3 +176,50 @@ def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # p
         for a in range(3):
             points[i, a] = position[a] + directions[cells[i], a] * depth[cells[i]]
     return cells, points, first_per_voxel(points, voxel)
+
+
+@numba.njit(cache=True, inline="always")
+def _dot3(ax, ay, az, bx, by, bz):  # pragma: no cover - compiled
+    return ax * bx + ay * by + az * bz
+
+
+@numba.njit(cache=True, inline="always")
+def _segment_segment(p, q):  # pragma: no cover - compiled
+    """geometry.segment_segment_distance of segment ``p (2, 3)`` and a capsule row's axis ``q`` (Ericson, RTCD
+    §5.1.9), in scalars."""
+    d1x, d1y, d1z = p[1, 0] - p[0, 0], p[1, 1] - p[0, 1], p[1, 2] - p[0, 2]
+    d2x, d2y, d2z = q[3] - q[0], q[4] - q[1], q[5] - q[2]
+    rx, ry, rz = p[0, 0] - q[0], p[0, 1] - q[1], p[0, 2] - q[2]
+    a, e, f = _dot3(d1x, d1y, d1z, d1x, d1y, d1z), _dot3(d2x, d2y, d2z, d2x, d2y, d2z), _dot3(d2x, d2y, d2z, rx, ry, rz)
+    c, b = _dot3(d1x, d1y, d1z, rx, ry, rz), _dot3(d1x, d1y, d1z, d2x, d2y, d2z)
+    denom = a * e - b * b
+    a_safe = max(a, _EPS)
+    s = min(max((b * f - c * e) / max(denom, _EPS), 0.0), 1.0) if denom > _EPS else 0.0
+    t = (b * s + f) / max(e, _EPS)
+    if t < 0.0:
+        s = min(max(-c / a_safe, 0.0), 1.0)
+    elif t > 1.0:
+        s = min(max((b - c) / a_safe, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    if e <= _EPS:  # the capsule is a sphere: the segment's closest point to it
+        s, t = min(max(-c / a_safe, 0.0), 1.0), 0.0
+    gx = rx + s * d1x - t * d2x
+    gy = ry + s * d1y - t * d2y
+    gz = rz + s * d1z - t * d2z
+    return np.sqrt(gx * gx + gy * gy + gz * gz)
+
+
+@numba.njit(cache=True)
+def segment_clearance(seg, caps):  # pragma: no cover - compiled
+    """Clearance of segments ``(n, K, 2, 3)`` to the capsules of their step ``(n, C, 7)`` → ``(n, K)``: the least
+    segment-to-axis distance minus the capsule's radius (geometry.segment_segment_distance, minimised)."""
+    n, k, m = seg.shape[0], seg.shape[1], caps.shape[1]
+    out = np.empty((n, k))
+    for j in range(n):
+        for i in range(k):
+            best = np.inf
+            for c in range(m):
+                d = _segment_segment(seg[j, i], caps[j, c]) - caps[j, c, 6]
+                best = min(best, d)
+            out[j, i] = best
+    return out

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import capsule_clearance, segment_segment_distance
+from .geometry import capsule_clearance
+from .scene_kernels import segment_clearance
 
 
 @dataclass(frozen=True)
@@ -96,10 +97,8 @@ def directed_speeds(
     the arm's capsules ``(C, 7)``, its speed toward the arm (ends moving at ``vel``) and the arm's toward it
     (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each motion alone closes the clearance."""
     seg, vel = np.asarray(seg, float), np.asarray(vel, float)
-    ends = np.stack([seg, seg + vel * dt, seg])[:, :, None]  # now; the part moved; the arm moved — in one call
-    arm = np.stack([caps, caps, caps_next])[:, None]
-    gap = segment_segment_distance(ends[..., 0, :], ends[..., 1, :], arm[..., 0:3], arm[..., 3:6]) - arm[..., 6]
-    d, d_h, d_r = np.min(gap, axis=-1)
+    ends = np.stack([seg, seg + vel * dt, seg])  # now; the part moved; the arm moved — in one compiled call
+    d, d_h, d_r = segment_clearance(ends, np.ascontiguousarray(np.stack([caps, caps, caps_next]), dtype=float))
     return d, np.maximum((d - d_h) / dt, 0.0), np.maximum((d - d_r) / dt, 0.0)
 
 
