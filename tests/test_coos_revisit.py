@@ -99,3 +99,22 @@ def test_the_kernel_is_the_named_functions(coos, arm, rng):
         want_cpe[:, j] = combine_cpe(pe)
     np.testing.assert_allclose(risk, want_risk, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(cpe, want_cpe, rtol=1e-9, atol=1e-12)
+
+
+def test_where_no_look_lowers_the_risk_the_rest_bias_turns_the_cameras_to_the_rest_point(coos, arm):
+    from cease_model.geometry import angle_between, unit
+
+    rest = np.array([0.4, 0.0, 0.2])  # the working volume's centre, say
+    empty = _sces(np.zeros((0, 3)), np.zeros((0, 3)))
+    start = np.deg2rad([[-100.0, 30.0], [100.0, 30.0]])  # both looking away from it
+    for bias in (0.0, 0.5):
+        c = Coos(coos.rigs, coos.grids, replace(coos.params, rest_bias=bias), rest=rest)
+        plan = c.plan(_input(c, arm, empty, start))  # nobody known, everything seen free: every plan has J = 0 risk
+        for r, rig in enumerate(c.rigs):
+            aim = unit(rest - rig.position)
+            before, after = (float(angle_between(rig.direction(s), aim)) for s in (start[r], plan.states[r, -1]))
+            if bias:  # on its way there within the horizon, as fast as the servos go
+                assert after < before - np.deg2rad(30.0), (np.rad2deg(before), np.rad2deg(after))
+            else:  # the paper's objective: all plans tie, the first (hold) stays
+                np.testing.assert_allclose(plan.states[r], np.tile(start[r], (len(plan.states[r]), 1)))
+    assert Coos(coos.rigs, coos.grids, coos.params, rest=rest).rest is None  # no bias: the paper's objective

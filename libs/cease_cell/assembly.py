@@ -67,9 +67,8 @@ class Assembly:
     @cached_property
     def coos(self) -> Coos:
         names = self.cell.rig_names
-        return Coos(
-            tuple(self.cell.rig(n).geometry for n in names), tuple(self.grids[n] for n in names), self.cell.coos
-        )
+        rigs, grids = tuple(self.cell.rig(n).geometry for n in names), tuple(self.grids[n] for n in names)
+        return Coos(rigs, grids, self.cell.coos, rest=self.fixed_point)
 
     @property
     def planner(self) -> bool:

@@ -19,7 +19,7 @@ from .candidates import ServoLimits, aim_points, candidate_targets, servo_follow
 from .checks import as_finite, check_positive
 from .coos_kernels import frustum_visibility, risk_kernel, risk_memo, smoothness_kernel
 from .cpe import collision_steps, reach_time, revisit_weight, worst_case_steps
-from .geometry import capsule_clearance
+from .geometry import angle_between, capsule_clearance, unit
 from .oue import invalid_observation_covariance
 from .rig import RigGeometry
 from .safe_region import PotentialParams, SafeRegionGrid, SafeRegionUpdate, spawn_potentials
@@ -46,6 +46,7 @@ class CoosParams:
     rounds: int = 3
     p_detect: float = 1.0  # chance a look finds a part in view (the detector's; 1: the paper's perfect detector)
     revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
+    rest_bias: float = 0.0  # per rad: J's preference for looking at the planner's rest point where risk ties (0: off)
     potentials: PotentialParams = field(default_factory=PotentialParams)
     servo: ServoLimits = field(default_factory=ServoLimits)
 
@@ -54,8 +55,11 @@ class CoosParams:
             check_positive(f"coos.{name}", getattr(self, name))
         if self.steps < 1 or self.rounds < 1:
             raise ValueError(f"coos.steps/rounds: must be ≥ 1, got {self.steps}, {self.rounds}")
-        if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0:
-            raise ValueError(f"coos.p_detect in (0, 1], revisit_tau ≥ 0: got {self.p_detect}, {self.revisit_tau}")
+        if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0 or self.rest_bias < 0.0:
+            raise ValueError(
+                f"coos.p_detect in (0, 1], revisit_tau and rest_bias ≥ 0: got {self.p_detect}, {self.revisit_tau}, "
+                f"{self.rest_bias}"
+            )
         for name in ("gamma", "alpha"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"coos.{name}: must be in (0, 1], got {getattr(self, name)}")
@@ -107,10 +111,19 @@ class Scene:
 class Coos:
     """The COOS planner for a set of rigs (their geometry and safe-region grids)."""
 
-    def __init__(self, rigs: tuple[RigGeometry, ...], grids: tuple[SafeRegionGrid, ...], params: CoosParams) -> None:
+    def __init__(
+        self,
+        rigs: tuple[RigGeometry, ...],
+        grids: tuple[SafeRegionGrid, ...],
+        params: CoosParams,
+        rest: np.ndarray | None = None,
+    ) -> None:
+        """``rest``: a world point to look at when nothing else lowers the risk (with ``rest_bias``; the cell's
+        working-volume centre, the ``fixed`` baseline's aim)."""
         if len(rigs) != len(grids) or not rigs:
             raise ValueError(f"rigs/grids: need one grid per rig, got {len(rigs)} rigs and {len(grids)} grids")
         self.rigs, self.grids, self.params = rigs, grids, params
+        self.rest = None if rest is None or params.rest_bias == 0.0 else as_finite("rest", rest, (3,))
 
     # -- per-cycle precomputation -------------------------------------------------------------------------------
     def check_input(self, inp: PlanningInput) -> None:
@@ -163,6 +176,8 @@ class Coos:
         known = ~scene.sces.potential
         pot_x = scene.sces.x[scene.sces.potential]
         points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon)
+        if self.rest is not None:
+            points = np.concatenate([points, self.rest[None]])
         tracks = np.concatenate([inp.tcp[None, 1:], np.swapaxes(scene.x[:, known], 0, 1)])
         targets = [
             candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps) for r, rig in enumerate(self.rigs)
@@ -185,6 +200,15 @@ class Coos:
         return frustum_visibility(trajs, rel, scene.occluded[r], *camera)  # rig.in_frustum, compiled
 
     # -- objective ----------------------------------------------------------------------------------------------
+    def rest_term(self, r: int, trajs: np.ndarray) -> np.ndarray:
+        """``−rest_bias Σ_j αʲ θ_j`` per candidate, ``θ_j`` the angle (rad) from its optical axis at step ``j`` to the
+        rest point: with equal risk, the plan looking nearer the view a fixed install would have (0 without one)."""
+        if self.rest is None:
+            return np.zeros(len(trajs))
+        p, rig = self.params, self.rigs[r]
+        theta = angle_between(rig.direction(trajs[:, 1:]), unit(self.rest - rig.position))
+        return -p.rest_bias * theta @ (p.alpha ** np.arange(1, p.steps + 1))
+
     def smoothness(self, r: int, trajs: np.ndarray) -> np.ndarray:
         """``Σ_j αʲ ln p(s^j | s^{j−1})`` per candidate: ``−θ²/(2σ²)`` with θ the arc between consecutive optical
         axes (DESIGN.md §8.5); ``−inf`` for a step beyond the servo speed limit."""
@@ -231,7 +255,7 @@ class Coos:
         """Coordinate ascent over the rigs' candidate sets: each round re-picks every rig's best candidate given the
         others' current picks (start: each rig's first candidate). Monotone in J; stops when no pick changes."""
         vis = [self.visibility(r, t, scene) for r, t in enumerate(trajs)]
-        smooth = [self.smoothness(r, t) for r, t in enumerate(trajs)]
+        smooth = [self.smoothness(r, t) + self.rest_term(r, t) for r, t in enumerate(trajs)]
         memo = self._memo(scene)
         rigs = range(len(trajs))
         choice = [0] * len(trajs)
