@@ -80,7 +80,7 @@ class ArmDriver:
     def on_sces(self, msg: Message) -> None:
         """Keep each SCE's id, centre, velocity, radius and position and speed standard deviations (SSM's input)."""
         b = msg.body
-        for name in ("v", "radius", "cov"):
+        for name in ("ids", "v", "radius", "cov"):
             if len(b[name]) != len(b["x"]):
                 raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
         sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
