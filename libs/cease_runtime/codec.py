@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -46,26 +45,8 @@ def encode(env: Envelope) -> bytes:
     )
 
 
-_RECENT_SIZE = 16
-_recent: list[tuple[bytes | None, Envelope | None]] = [(None, None)] * _RECENT_SIZE  # the last envelopes decoded
-_slots = itertools.cycle(range(_RECENT_SIZE))
-
-
 def decode(payload: bytes) -> Envelope:
-    """Unpack an envelope (arrays stay as dicts until the schema check converts them). The very payload objects
-    decoded last are not unpacked again (in one process the publisher's check and every receiver decode the same
-    bytes object); nothing changes a decoded body, so they share it."""
-    if type(payload) is not bytes:  # a mutable buffer may hold other bytes next time
-        return _unpack(payload)
-    for seen, env in _recent:
-        if seen is payload:
-            return env
-    env = _unpack(payload)
-    _recent[next(_slots)] = (payload, env)
-    return env
-
-
-def _unpack(payload: bytes) -> Envelope:
+    """Unpack an envelope (arrays stay as dicts until the schema check converts them)."""
     try:
         raw = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception as exc:
