@@ -59,8 +59,9 @@ def test_overrides_reach_the_coos_parameters_and_the_cell():
     assert cell_overrides({"tracker.drop_after": 4.0})["tracker"] == {"drop_after": 4.0}
     with pytest.raises(ValueError, match="unknown parameter 'tracker.nope'"):
         cell_overrides({"tracker.nope": 1.0})
-    fused = cell_overrides({"potentials.fused": 0.0})["coos_params"]
-    assert fused.potentials.fused is False and fused.a_max == DEFAULT_COOS.a_max
+    fewer = cell_overrides({"potentials.max_count": 8.0})["coos_params"]
+    assert fewer.potentials.max_count == 8 and isinstance(fewer.potentials.max_count, int)
+    assert fewer.a_max == DEFAULT_COOS.a_max
     with pytest.raises(ValueError, match="unknown parameter 'nope.x'"):
         cell_overrides({"nope.x": 1.0})
 

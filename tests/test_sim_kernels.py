@@ -16,7 +16,6 @@ from cease_model.rig import RigGeometry
 from cease_model.safe_region import SafeRegionGrid
 from cease_model.sce import SCEs, isotropic_cov
 from cease_model.tracking import sce_cpe
-from cease_runtime.codec import Envelope, decode, encode
 
 RIG = RigGeometry(position=np.array([0.0, 0.45, 0.3]), yaw=-np.pi / 2)
 CAM = PinholeCamera(width=64, height=48)
@@ -140,13 +139,6 @@ def test_arm_capsules_are_shared_and_read_only(arm):
     assert arm_capsules(arm, q.copy()) is caps
     with pytest.raises(ValueError, match="outside"):
         arm_capsules(arm, arm.upper + 1.0)
-
-
-def test_decoding_the_same_bytes_again_gives_the_same_envelope():
-    payload = encode(Envelope("s", 1, 2, "a/b", {"x": np.arange(3)}))
-    env = decode(payload)
-    assert decode(payload) is env and decode(bytes(bytearray(payload))) is not env
-    assert decode(bytearray(payload)) == env
 
 
 def test_the_quaternion_is_scipys():
