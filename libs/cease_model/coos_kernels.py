@@ -19,11 +19,23 @@ _EPS = 1e-12  # geometry._EPS
 
 
 @numba.njit(cache=True, inline="always")
-def _braking_speed(dist, dv, dt):  # pragma: no cover - compiled
-    """candidates.braking_speed for one value."""
-    d = max(dist, 0.0)
+def np_max(a, b):  # pragma: no cover - compiled
+    """``np.maximum`` of two floats: a tie (±0) gives the second, NaN propagates."""
+    return a if a > b or a != a else b
+
+
+@numba.njit(cache=True, inline="always")
+def np_min(a, b):  # pragma: no cover - compiled
+    """``np.minimum`` of two floats: a tie (±0) gives the second, NaN propagates."""
+    return a if a < b or a != a else b
+
+
+@numba.njit(cache=True, inline="always")
+def braking_speed_one(dist, dv, dt):  # pragma: no cover - compiled
+    """candidates.braking_speed for one value, in its order of operations and numpy's tie rule."""
+    d = np_max(dist, 0.0)
     m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
-    return min((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
+    return np_min((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
 
 
 @numba.njit(cache=True)
@@ -40,8 +52,8 @@ def servo_follow_kernel(start, targets, dt, speed, accel, lower, upper):  # prag
             for j in range(n):
                 err = min(max(targets[i, j, a], lo), hi) - pos
                 sign = 1.0 if err > 0 else (-1.0 if err < 0 else 0.0)
-                want = sign * min(_braking_speed(abs(err), dv, dt), speed)
-                want = min(max(want, -_braking_speed(pos - lo, dv, dt)), _braking_speed(hi - pos, dv, dt))
+                want = sign * min(braking_speed_one(abs(err), dv, dt), speed)
+                want = min(max(want, -braking_speed_one(pos - lo, dv, dt)), braking_speed_one(hi - pos, dv, dt))
                 vel = vel + min(max(want - vel, -dv), dv)
                 pos = min(max(pos + vel * dt, lo), hi)
                 out[i, j + 1, a] = pos

@@ -80,39 +80,46 @@ def rest_hits(x, v, t, a_max, radius, caps, margin):  # pragma: no cover - compi
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _segment_axis_distance(ox, oy, oz, d1x, d1y, d1z, cap):  # pragma: no cover - compiled
+    """geometry.segment_segment_distance of the segment ``o → o + d1`` and a capsule row's axis (Ericson, RTCD
+    §5.1.9), in scalars and in its order of operations."""
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    a_safe = max(a, _EPS)
+    d2x, d2y, d2z = cap[3] - cap[0], cap[4] - cap[1], cap[5] - cap[2]
+    rx, ry, rz = ox - cap[0], oy - cap[1], oz - cap[2]
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    cc = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    denom = a * e - b * b
+    s = min(max((b * f - cc * e) / max(denom, _EPS), 0.0), 1.0) if denom > _EPS else 0.0
+    t = (b * s + f) / max(e, _EPS)
+    if t < 0.0:
+        s = min(max(-cc / a_safe, 0.0), 1.0)
+    elif t > 1.0:
+        s = min(max((b - cc) / a_safe, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    if e <= _EPS:  # the capsule is a sphere: the segment's closest point to it
+        s, t = min(max(-cc / a_safe, 0.0), 1.0), 0.0
+    dx = (ox + s * d1x) - (cap[0] + t * d2x)
+    dy = (oy + s * d1y) - (cap[1] + t * d2y)
+    dz = (oz + s * d1z) - (cap[2] + t * d2z)
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 @numba.njit(cache=True)
 def occluded_steps(origin, points, caps):  # pragma: no cover - compiled
     """rig.ray_occluded from ``origin (3,)`` to points ``(n, K, 3)`` past per-step capsules ``(n, C, 7)`` → ``(n, K)``
     (geometry.segment_segment_distance, Ericson RTCD §5.1.9, in the same order of operations)."""
     n, k = points.shape[0], points.shape[1]
     out = np.zeros((n, k), np.bool_)
+    ox, oy, oz = origin[0], origin[1], origin[2]
     for j in range(n):
         for i in range(k):
-            d1x, d1y, d1z = points[j, i, 0] - origin[0], points[j, i, 1] - origin[1], points[j, i, 2] - origin[2]
-            a = d1x * d1x + d1y * d1y + d1z * d1z
-            a_safe = max(a, _EPS)
+            d1x, d1y, d1z = points[j, i, 0] - ox, points[j, i, 1] - oy, points[j, i, 2] - oz
             for c in range(caps.shape[1]):
-                cap = caps[j, c]
-                d2x, d2y, d2z = cap[3] - cap[0], cap[4] - cap[1], cap[5] - cap[2]
-                rx, ry, rz = origin[0] - cap[0], origin[1] - cap[1], origin[2] - cap[2]
-                e = d2x * d2x + d2y * d2y + d2z * d2z
-                f = d2x * rx + d2y * ry + d2z * rz
-                cc = d1x * rx + d1y * ry + d1z * rz
-                b = d1x * d2x + d1y * d2y + d1z * d2z
-                denom = a * e - b * b
-                s = min(max((b * f - cc * e) / max(denom, _EPS), 0.0), 1.0) if denom > _EPS else 0.0
-                t = (b * s + f) / max(e, _EPS)
-                if t < 0.0:
-                    s = min(max(-cc / a_safe, 0.0), 1.0)
-                elif t > 1.0:
-                    s = min(max((b - cc) / a_safe, 0.0), 1.0)
-                t = min(max(t, 0.0), 1.0)
-                if e <= _EPS:
-                    s, t = min(max(-cc / a_safe, 0.0), 1.0), 0.0
-                dx = (origin[0] + s * d1x) - (cap[0] + t * d2x)
-                dy = (origin[1] + s * d1y) - (cap[1] + t * d2y)
-                dz = (origin[2] + s * d1z) - (cap[2] + t * d2z)
-                if np.sqrt(dx * dx + dy * dy + dz * dz) < cap[6]:
+                if _segment_axis_distance(ox, oy, oz, d1x, d1y, d1z, caps[j, c]) < caps[j, c, 6]:
                     out[j, i] = True
                     break
     return out
@@ -178,37 +185,6 @@ def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # p
     return cells, points, first_per_voxel(points, voxel)
 
 
-@numba.njit(cache=True, inline="always")
-def _dot3(ax, ay, az, bx, by, bz):  # pragma: no cover - compiled
-    return ax * bx + ay * by + az * bz
-
-
-@numba.njit(cache=True, inline="always")
-def _segment_segment(p, q):  # pragma: no cover - compiled
-    """geometry.segment_segment_distance of segment ``p (2, 3)`` and a capsule row's axis ``q`` (Ericson, RTCD
-    §5.1.9), in scalars."""
-    d1x, d1y, d1z = p[1, 0] - p[0, 0], p[1, 1] - p[0, 1], p[1, 2] - p[0, 2]
-    d2x, d2y, d2z = q[3] - q[0], q[4] - q[1], q[5] - q[2]
-    rx, ry, rz = p[0, 0] - q[0], p[0, 1] - q[1], p[0, 2] - q[2]
-    a, e, f = _dot3(d1x, d1y, d1z, d1x, d1y, d1z), _dot3(d2x, d2y, d2z, d2x, d2y, d2z), _dot3(d2x, d2y, d2z, rx, ry, rz)
-    c, b = _dot3(d1x, d1y, d1z, rx, ry, rz), _dot3(d1x, d1y, d1z, d2x, d2y, d2z)
-    denom = a * e - b * b
-    a_safe = max(a, _EPS)
-    s = min(max((b * f - c * e) / max(denom, _EPS), 0.0), 1.0) if denom > _EPS else 0.0
-    t = (b * s + f) / max(e, _EPS)
-    if t < 0.0:
-        s = min(max(-c / a_safe, 0.0), 1.0)
-    elif t > 1.0:
-        s = min(max((b - c) / a_safe, 0.0), 1.0)
-    t = min(max(t, 0.0), 1.0)
-    if e <= _EPS:  # the capsule is a sphere: the segment's closest point to it
-        s, t = min(max(-c / a_safe, 0.0), 1.0), 0.0
-    gx = rx + s * d1x - t * d2x
-    gy = ry + s * d1y - t * d2y
-    gz = rz + s * d1z - t * d2z
-    return np.sqrt(gx * gx + gy * gy + gz * gz)
-
-
 @numba.njit(cache=True)
 def segment_clearance(seg, caps):  # pragma: no cover - compiled
     """Clearance of segments ``(n, K, 2, 3)`` to the capsules of their step ``(n, C, 7)`` → ``(n, K)``: the least
@@ -217,9 +193,10 @@ def segment_clearance(seg, caps):  # pragma: no cover - compiled
     out = np.empty((n, k))
     for j in range(n):
         for i in range(k):
-            best = np.inf
+            p, best = seg[j, i], np.inf
+            d1x, d1y, d1z = p[1, 0] - p[0, 0], p[1, 1] - p[0, 1], p[1, 2] - p[0, 2]
             for c in range(m):
-                d = _segment_segment(seg[j, i], caps[j, c]) - caps[j, c, 6]
+                d = _segment_axis_distance(p[0, 0], p[0, 1], p[0, 2], d1x, d1y, d1z, caps[j, c]) - caps[j, c, 6]
                 best = min(best, d)
             out[j, i] = best
     return out

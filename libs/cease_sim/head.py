@@ -12,6 +12,7 @@ import numba
 import numpy as np
 
 from cease_model.candidates import ServoLimits
+from cease_model.coos_kernels import braking_speed_one, np_max, np_min
 
 
 class SimulatedHead:
@@ -55,26 +56,6 @@ class SimulatedHead:
         return self.camera.copy()
 
 
-@numba.njit(cache=True, inline="always")
-def _max(a, b):  # pragma: no cover - compiled
-    """``np.maximum`` of two floats: a tie (±0) gives the second, NaN propagates."""
-    return a if a > b or a != a else b
-
-
-@numba.njit(cache=True, inline="always")
-def _min(a, b):  # pragma: no cover - compiled
-    """``np.minimum`` of two floats: a tie (±0) gives the second, NaN propagates."""
-    return a if a < b or a != a else b
-
-
-@numba.njit(cache=True, inline="always")
-def _braking_speed(dist, dv, dt):  # pragma: no cover - compiled
-    """``candidates.braking_speed`` of one value, in its order of operations."""
-    d = _max(dist, 0.0)
-    m = np.floor(np.sqrt(0.25 + 2 * d / (dv * dt)) - 0.5)
-    return _min((d + dv * dt * m * (m + 1) / 2) / ((m + 1) * dt), (m + 1) * dv)
-
-
 @numba.njit(cache=True)
 def _step(motor, velocity, goal, camera, dt, speed, accel, lower, upper, half):  # pragma: no cover - compiled
     """:meth:`SimulatedHead.step` in one pass: ``candidates.servo_step``, then the camera clipped to the backlash
@@ -84,13 +65,13 @@ def _step(motor, velocity, goal, camera, dt, speed, accel, lower, upper, half): 
     dv = accel * dt
     for a in range(n):
         lo, hi, p, v = lower[a], upper[a], motor[a], velocity[a]
-        err = _min(_max(goal[a], lo), hi) - p
+        err = np_min(np_max(goal[a], lo), hi) - p
         sign = 1.0 if err > 0 else (-1.0 if err < 0 else (err if err != err else 0.0))
-        want = sign * _min(_braking_speed(abs(err), dv, dt), speed)
-        want = _min(_max(want, -_braking_speed(p - lo, dv, dt)), _braking_speed(hi - p, dv, dt))
+        want = sign * np_min(braking_speed_one(abs(err), dv, dt), speed)
+        want = np_min(np_max(want, -braking_speed_one(p - lo, dv, dt)), braking_speed_one(hi - p, dv, dt))
         vel[a] = v + min(max(want - v, -dv), dv)
-        pos[a] = _min(_max(p + vel[a] * dt, lo), hi)
-        cam[a] = _min(_max(camera[a], pos[a] - half), pos[a] + half)
+        pos[a] = np_min(np_max(p + vel[a] * dt, lo), hi)
+        cam[a] = np_min(np_max(camera[a], pos[a] - half), pos[a] + half)
     return pos, vel, cam
 
 
