@@ -101,16 +101,9 @@ class Cell:
     def build(self, name: str, instance: str, node: Node) -> object:
         """The service ``name``/``instance`` on ``node`` (the tracker: the oracle's, with ``oracle``)."""
         if self.oracle and name == "tracker":
-            from cease_cell.builders import tracker_params
-            from cease_model.parts import PARTS
+            from .oracle import oracle_tracker
 
-            from .oracle import OracleTracker
-
-            a = self.assembly
-            n_parts = len(self.scenario.people) * len(PARTS)
-            return OracleTracker(
-                node, tracker_params(a, instance), a.arm, a.grids, scenario=self.scenario, n_parts=n_parts
-            )
+            return oracle_tracker(self.assembly, instance, node)
         return self.assembly.build(name, instance, node)
 
     def services(self) -> list[tuple[str, str]]:

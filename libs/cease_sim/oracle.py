@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from cease_cell.assembly import Assembly
 from cease_model.tracking import TrackState
-from cease_runtime.bus import Message
+from cease_runtime.bus import Message, Node
 from services.tracker.service import Tracker
 
 from .scenario import Scenario, part_centres
@@ -38,3 +39,11 @@ class OracleTracker(Tracker):
         cov = SIGMA**2 * np.eye(6)
         ids = [k + 1 for k in range(self.n_parts) if np.isfinite(x[k]).all()]
         return ids, [TrackState(np.r_[x[i - 1], v[i - 1]], cov.copy(), now, now) for i in ids]
+
+
+def oracle_tracker(a: Assembly, instance: str, node: Node) -> OracleTracker:
+    """The oracle in the tracker's place, with the tracker's parameters (a cell's :class:`Assembly` ``a``)."""
+    from cease_cell.builders import tracker_params
+
+    params = tracker_params(a, instance)
+    return OracleTracker(node, params, a.arm, a.grids, scenario=a.world, n_parts=len(params.part_radius))

@@ -190,7 +190,6 @@ class Tracker:
 
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
         """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
-        self.drop_lost(now)
         ids, out = sorted(set(self.tracks) - set(self.tentative)), []
         for pid in ids:
             tr = self.tracks[pid]
@@ -218,6 +217,7 @@ class Tracker:
         self.pending.clear()
         self.window += 1
         self.sces_stamp = now
+        self.drop_lost(now)
         ids, tracks = self.predicted(now)
         radius = np.array([self.p.part_radius[i] for i in ids])
         down = np.array([0.0, 0.0, -1.0])
