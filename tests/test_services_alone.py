@@ -194,6 +194,7 @@ def test_the_tracker_gates_a_stray_measurement_but_restarts_a_lost_track(cell):
     b.bus.run_until(0.02 + 0.033 * 10 + 0.01)
     assert tracker.gated == 4 and tracker.reseeded == 1  # three in a row: the track was lost, it starts over there
     np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], there, atol=0.01)
+    assert BODY in tracker.tentative  # ... unpublished until measurements there agree (they may be false ones)
 
 
 def test_a_stray_detection_is_not_published_three_agreeing_ones_are(cell):

@@ -122,12 +122,12 @@ class Tracker:
             self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
             self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
             if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
-                self.tracks[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), 0
+                self.restart(pid, z, r, t)
                 self.reseeded += 1
             return
         self.gated_run[pid] = 0
         if stale:
-            self.tracks[pid], self.tentative[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t)
+            self.restart(pid, z, r, t)
             return
         mean, cov = kf_update(mean, cov, z, r)
         self.tracks[pid] = TrackState(mean, cov, t, t)
@@ -135,6 +135,11 @@ class Tracker:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
                 del self.tentative[pid]
+
+    def restart(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> None:
+        """A lost track starts again at ``z``, tentative: a part out of view draws false detections of its name
+        (three in a row, or one after ``regate_after``) that must not seat it beside the arm unconfirmed."""
+        self.tracks[pid], self.tentative[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t), 0
 
     def coalesce(self, rig: str) -> None:
         """Publish once every rig has reported since the last SCEs, or ``coalesce_s`` after the first one did."""
