@@ -178,7 +178,7 @@ def test_the_servo_driver_commands_a_new_trajectory_on_arrival(cell):
 def test_the_tracker_gates_a_stray_measurement_but_restarts_a_lost_track(cell):
     b = Bench(cell, "tracker", "main")
     here, there = np.array([1.0, 0.0, 0.3]), np.array([1.0, 1.2, 0.3])
-    for k, x in enumerate([here] * 5 + [there] + [here] * 2 + [there] * 3):
+    for k, x in enumerate([here] * 5 + [there] + [here] * 2 + [there] * 5):
         b.feed(
             0.02 + 0.033 * k,
             "perception",
@@ -192,9 +192,27 @@ def test_the_tracker_gates_a_stray_measurement_but_restarts_a_lost_track(cell):
     np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], here, atol=0.01)  # one stray: gated, kept
     assert tracker.gated == 1 and tracker.reseeded == 0
     b.bus.run_until(0.02 + 0.033 * 10 + 0.01)
-    assert tracker.gated == 4 and tracker.reseeded == 1  # three in a row: the track was lost, it starts over there
-    np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], there, atol=0.01)
-    assert BODY in tracker.tentative  # ... unpublished until measurements there agree (they may be false ones)
+    # three in a row: the track is lost, a restart there is a candidate; the track stays published meanwhile
+    assert tracker.gated == 4 and tracker.reseeded == 1 and BODY in tracker.candidates
+    np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], here, atol=0.01)
+    b.bus.run_until(0.02 + 0.033 * 12 + 0.01)
+    np.testing.assert_allclose(tracker.tracks[BODY].mean[:3], there, atol=0.01)  # two more agreed: it moves there
+    assert not tracker.candidates and BODY not in tracker.tentative
+
+
+def test_false_detections_of_a_part_out_of_view_do_not_move_its_track(cell):
+    """Three strays in a row, each somewhere else, start a candidate that never gathers agreeing measurements."""
+    b = Bench(cell, "tracker", "main")
+    here = np.array([1.0, 0.0, 0.3])
+    for k in range(5):
+        _feed_left(b, 0.02 + 0.033 * k, here)
+    for k, x in enumerate([[0.4, 0.3, 0.2], [1.5, -0.8, 1.0], [0.2, 1.0, 0.5], [0.9, 0.9, 0.1], [0.3, -0.5, 1.2]]):
+        _feed_left(b, 0.3 + 0.1 * k, np.array(x))
+    sces = b.published("sces", "cease/sces/v1", 0.75)
+    last = sces[-1].body
+    assert last["ids"].tolist() == [BODY]
+    np.testing.assert_allclose(last["x"][0], here, atol=0.05)
+    assert b.service.reseeded >= 1
 
 
 def test_a_stray_detection_is_not_published_three_agreeing_ones_are(cell):

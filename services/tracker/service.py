@@ -57,6 +57,7 @@ class Tracker:
         self.reseeded = 0
         self.dropped = 0  # tracks forgotten after ``drop_after`` unmeasured
         self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
+        self.candidates: dict[int, tuple[TrackState, int, float]] = {}  # restarts of confirmed tracks, unconfirmed
         node.details["tracker"] = lambda: {
             "gated": self.gated,
             "reseeded": self.reseeded,
@@ -113,33 +114,65 @@ class Tracker:
         track = self.tracks.get(pid)
         count, since = self.tentative.get(pid, (0, t))
         if track is None or (count and t - since > self.p.confirm_within):
-            self.tracks[pid], self.tentative[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t)
+            self.restart(pid, z, r, t)
             return
         stale = t - track.last_seen > self.p.regate_after  # unmeasured too long: it starts again where it is seen
-        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
-        innovation = z - mean[:3]
-        if not stale and innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
+        if not stale and not self.gate(track, z, r, t):
             self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
+            if self.challenge(pid, z, r, t):
+                return
             self.gated_run[pid] = self.gated_run.get(pid, 0) + 1
             if self.gated_run[pid] >= self.p.reseed_after:  # ... unless the detector insists: the track is lost
-                self.restart(pid, z, r, t)
                 self.reseeded += 1
+                if count:
+                    self.restart(pid, z, r, t)
+                else:  # confirmed: it stays published until a restart there is confirmed (or it goes stale)
+                    self.candidates[pid], self.gated_run[pid] = (new_track(z, r, t, self.p.sigma_v0), 1, t), 0
             return
         self.gated_run[pid] = 0
         if stale:
             self.restart(pid, z, r, t)
             return
-        mean, cov = kf_update(mean, cov, z, r)
-        self.tracks[pid] = TrackState(mean, cov, t, t)
+        self.tracks[pid] = self.updated(track, z, r, t)
         if count:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
                 del self.tentative[pid]
 
+    def gate(self, track: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> bool:
+        """``z`` lies within ``gate`` (Mahalanobis²) of the track predicted to ``t``."""
+        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+        innovation = z - mean[:3]
+        return bool(innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) <= self.p.gate)
+
+    def updated(self, track: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState:
+        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+        mean, cov = kf_update(mean, cov, z, r)
+        return TrackState(mean, cov, t, t)
+
+    def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
+        """A measurement outside a confirmed track's gate may agree with its restart candidate: once
+        ``confirm_after`` have within ``confirm_within``, the candidate replaces the track. False detections of a part
+        out of view (about 3.7 a second of each label for two rigs) seldom agree, so they no longer seat a phantom."""
+        candidate = self.candidates.get(pid)
+        if candidate is None:
+            return False
+        state, count, since = candidate
+        if t - since > self.p.confirm_within or not self.gate(state, z, r, t):
+            return False
+        state = self.updated(state, z, r, t)
+        if count + 1 >= self.p.confirm_after:
+            self.tracks[pid] = state
+            del self.candidates[pid]
+        else:
+            self.candidates[pid] = (state, count + 1, since)
+        self.gated_run[pid] = 0
+        return True
+
     def restart(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> None:
-        """A lost track starts again at ``z``, tentative: a part out of view draws false detections of its name
-        (three in a row, or one after ``regate_after``) that must not seat it beside the arm unconfirmed."""
+        """Part ``pid``'s track starts (again) at ``z``, tentative: unpublished until measurements there agree."""
         self.tracks[pid], self.tentative[pid], self.gated_run[pid] = new_track(z, r, t, self.p.sigma_v0), (1, t), 0
+        self.candidates.pop(pid, None)
 
     def coalesce(self, rig: str) -> None:
         """Publish once every rig has reported since the last SCEs, or ``coalesce_s`` after the first one did."""
@@ -190,6 +223,7 @@ class Tracker:
         for pid in [i for i, tr in self.tracks.items() if now - tr.last_seen > self.p.drop_after]:
             del self.tracks[pid]
             self.tentative.pop(pid, None)
+            self.candidates.pop(pid, None)
             self.gated_run.pop(pid, None)
             self.dropped += 1
 
