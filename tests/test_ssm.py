@@ -106,6 +106,26 @@ def test_a_limb_between_two_tracked_parts_is_an_envelope_too():
     assert v_h[3] == 0.0  # sliding along itself, the limb does not close on the link
 
 
+def test_the_body_is_its_torso_not_a_ball_at_its_centre():
+    """A link at chest height, 0.35 m above the Body's tracked centre: the 0.16 m ball sees it clear, the upright
+    segment ± 0.4 m overlaps it."""
+    from cease_cell.loading import _parts
+    from cease_model.parts import DEFAULT_PARTS, part_extents
+    from cease_model.ssm import directed_speeds, limb_envelopes
+
+    extents = part_extents(DEFAULT_PARTS, 2)
+    assert extents == {1: (0.0, 0.0, 0.4), 6: (0.0, 0.0, 0.4)}  # the Body of each person, upright
+    ids, x, v = np.array([1]), np.array([[0.6, 0.0, 1.0]]), np.zeros((1, 3))
+    caps = np.array([[0.0, 0.0, 1.35, 1.0, 0.0, 1.35, 0.05]])  # a link across the chest
+    for ext, want in ((None, 0.35 - 0.05 - 0.16), (extents, -0.05 - 0.16)):
+        seg, vel, (r,) = limb_envelopes(ids, x, v, (np.array([0.16]),), (), ext)
+        d, _, _ = directed_speeds(seg, vel, caps, caps, 0.01)
+        assert d[0] - r[0] == pytest.approx(want)
+    assert _parts({"parts": [{"name": "Body", "radius": 0.16}]})[0].extent == 0.4
+    with pytest.raises(ValueError, match=r"parts\.0\.extent"):
+        _parts({"parts": [{"name": "Body", "radius": 0.16, "extent": -1}]})
+
+
 def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
     from cease_model.ssm import directed_scale, reach_distance
 

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cease_model.parts import limb_links
+from cease_model.parts import limb_links, part_extents
 from cease_runtime.bus import Node
 from services.arm_driver.backend import ArmContext
 from services.arm_driver.service import ArmDriver, ArmDriverParams
@@ -54,6 +54,7 @@ def arm_driver_params(a: Assembly, instance: str) -> ArmDriverParams:
     coos, task = a.cell.coos, a.cell.arm.task
     fixed = {"task": None if a.planner else task, "horizon": coos.horizon, "steps": coos.steps}
     fixed["limbs"] = limb_links(a.cell.parts, a.cell.people)
+    fixed["extents"] = part_extents(a.cell.parts, a.cell.people)
     if task is None and not a.planner:
         raise ValueError("arm.task: an arm without a planner needs a task to follow")
     return a.params("arm_driver", ArmDriverParams, **fixed)

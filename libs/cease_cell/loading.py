@@ -150,7 +150,10 @@ def _parts(raw: dict[str, Any]) -> tuple[Part, ...]:
         if offset is None:
             raise ValueError(f"parts.{i}.surface_offset: required for a part other than the paper's five")
         rest = p.get("rest_axis", getattr(defaults.get(p["name"]), "rest_axis", (0.0, 0.0, -1.0)))
-        out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest)))
+        extent = float(p.get("extent", getattr(defaults.get(p["name"]), "extent", 0.0)))
+        if not 0.0 <= extent <= 1.5:
+            raise ValueError(f"parts.{i}.extent: need 0–1.5 m, got {extent}")
+        out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest), extent))
     return tuple(out)
 
 

@@ -8,17 +8,20 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Part:
-    """A tracked part: its SCE radius (m) and how far its seen surface lies in front of its centre (m)."""
+    """A tracked part: its SCE radius (m), how far its seen surface lies in front of its centre (m), its axis at
+    rest and ``extent``: how far (m) the part reaches either way along that axis from the centre it is tracked by
+    (SSM keeps that segment; the limbs between parts are :data:`LIMB_LINKS`)."""
 
     name: str
     radius: float
     surface_offset: float
     rest_axis: tuple[float, float, float] = (0.0, 0.0, -1.0)  # the limb's direction at rest (a hanging arm)
+    extent: float = 0.0
 
 
 # the paper's five; radii of the SCEs, and the surface offset perception pushes a seen centroid back by
 DEFAULT_PARTS = (
-    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0)),  # hips → shoulders
+    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # hips → shoulders; ± 0.4 m: about half hip-to-crown
     Part("RA", 0.05, 0.035),
     Part("RH", 0.05, 0.035),
     Part("LA", 0.05, 0.035),
@@ -48,3 +51,10 @@ def limb_links(parts: tuple[Part, ...], people: int) -> tuple[tuple[int, int], .
     pairs = [(index[a], index[b]) for a, b in LIMB_LINKS if a in index and b in index]
     n = len(parts)
     return tuple((part_label(i, a, n), part_label(i, b, n)) for i in range(people) for a, b in pairs)
+
+
+def part_extents(parts: tuple[Part, ...], people: int) -> dict[int, tuple[float, float, float]]:
+    """``{part id: extent · rest axis}`` of the parts with an extent (the Body's torso and head above and below its
+    tracked centre, upright), for ``people`` people."""
+    ext, axis = part_table(parts, people, "extent"), part_table(parts, people, "rest_axis")
+    return {i: tuple(float(e * a) for a in axis[i]) for i, e in ext.items() if e > 0}

@@ -74,16 +74,23 @@ def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -
 
 
 def limb_envelopes(
-    ids: np.ndarray, x: np.ndarray, v: np.ndarray, fields: tuple[np.ndarray, ...], links: tuple[tuple[int, int], ...]
+    ids: np.ndarray,
+    x: np.ndarray,
+    v: np.ndarray,
+    fields: tuple[np.ndarray, ...],
+    links: tuple[tuple[int, int], ...],
+    extents: dict[int, tuple[float, float, float]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
-    """The SCEs as segments ``(K + L, 2, 3)`` for SSM: each SCE a point segment, and a segment between the centres
-    of each of ``links`` (part id pairs) both tracked — the limb between them. End velocities alike; ``fields``
-    (per SCE, e.g. radius and standard deviations) per segment: a link takes the smaller radius and the larger
-    deviations (``fields[0]`` the radius, the rest deviations)."""
+    """The SCEs as segments ``(K + L, 2, 3)`` for SSM: each SCE a segment ``x ∓ e`` (``e`` its id's entry of
+    ``extents``, else 0: a point), and a segment between the centres of each of ``links`` (part id pairs) both
+    tracked — the limb between them. End velocities alike; ``fields`` (per SCE, e.g. radius and standard deviations)
+    per segment: a link takes the smaller radius and the larger deviations (``fields[0]`` the radius, the rest
+    deviations)."""
     x, v = np.asarray(x, float), np.asarray(v, float)
     row = {int(i): k for k, i in enumerate(ids)}
     pairs = np.array([(row[a], row[b]) for a, b in links if a in row and b in row], int).reshape(-1, 2)
-    seg = np.concatenate([np.stack([x, x], axis=1), x[pairs]])
+    half = np.array([(extents or {}).get(int(i), (0.0, 0.0, 0.0)) for i in ids], float).reshape(-1, 3)
+    seg = np.concatenate([np.stack([x - half, x + half], axis=1), x[pairs]])
     vel = np.concatenate([np.stack([v, v], axis=1), v[pairs]])
     radius = np.concatenate([fields[0], np.min(fields[0][pairs], axis=1, initial=np.inf)])
     rest = [np.concatenate([f, np.max(f[pairs], axis=1, initial=0.0)]) for f in fields[1:]]

@@ -41,6 +41,7 @@ class ArmDriverParams:
     watchdog: WatchdogParams = field(default_factory=WatchdogParams)
     ssm: SsmParams | None = None  # speed and separation monitoring (ISO/TS 15066) from the tracked SCEs
     limbs: tuple[tuple[int, int], ...] = ()  # part id pairs whose limb SSM keeps between their centres (the cell's)
+    extents: dict[int, tuple[float, float, float]] = field(default_factory=dict)  # parts SSM keeps as x ∓ e
 
 
 class ArmDriver:
@@ -183,7 +184,9 @@ class ArmDriver:
         ids, x, v, *fields = self.sces
         if p.directed:
             t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
-            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(ids, x, v, tuple(fields), self.p.limbs)
+            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
+                ids, x, v, tuple(fields), self.p.limbs, self.p.extents
+            )
             d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
             target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
         else:
