@@ -146,6 +146,7 @@ class Tracker:
         return bool(innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) <= self.p.gate)
 
     def updated(self, track: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState:
+        """The track predicted to ``t`` and updated with ``z`` (Kalman)."""
         mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
         mean, cov = kf_update(mean, cov, z, r)
         return TrackState(mean, cov, t, t)
