@@ -124,6 +124,7 @@ class Coos:
             raise ValueError(f"rigs/grids: need one grid per rig, got {len(rigs)} rigs and {len(grids)} grids")
         self.rigs, self.grids, self.params = rigs, grids, params
         self.rest = None if rest is None or params.rest_bias == 0.0 else as_finite("rest", rest, (3,))
+        self.rest_axes = None if self.rest is None else [unit(self.rest - rig.position) for rig in rigs]
 
     # -- per-cycle precomputation -------------------------------------------------------------------------------
     def check_input(self, inp: PlanningInput) -> None:
@@ -203,10 +204,10 @@ class Coos:
     def rest_term(self, r: int, trajs: np.ndarray) -> np.ndarray:
         """``−rest_bias Σ_j αʲ θ_j`` per candidate, ``θ_j`` the angle (rad) from its optical axis at step ``j`` to the
         rest point: with equal risk, the plan looking nearer the view a fixed install would have (0 without one)."""
-        if self.rest is None:
+        if self.rest_axes is None:
             return np.zeros(len(trajs))
-        p, rig = self.params, self.rigs[r]
-        theta = angle_between(rig.direction(trajs[:, 1:]), unit(self.rest - rig.position))
+        p = self.params
+        theta = angle_between(self.rigs[r].direction(trajs[:, 1:]), self.rest_axes[r])
         return -p.rest_bias * theta @ (p.alpha ** np.arange(1, p.steps + 1))
 
     def smoothness(self, r: int, trajs: np.ndarray) -> np.ndarray:

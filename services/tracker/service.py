@@ -117,7 +117,8 @@ class Tracker:
             self.restart(pid, z, r, t)
             return
         stale = t - track.last_seen > self.p.regate_after  # unmeasured too long: it starts again where it is seen
-        if not stale and not self.gate(track, z, r, t):
+        mean, cov = self.forecast(track, t)
+        if not stale and not self.within_gate(mean, cov, z, r):
             self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
             if self.challenge(pid, z, r, t):
                 return
@@ -133,23 +134,20 @@ class Tracker:
         if stale:
             self.restart(pid, z, r, t)
             return
-        self.tracks[pid] = self.updated(track, z, r, t)
+        self.tracks[pid] = TrackState(*kf_update(mean, cov, z, r), t, t)
         if count:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
                 del self.tentative[pid]
 
-    def gate(self, track: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> bool:
-        """``z`` lies within ``gate`` (Mahalanobis²) of the track predicted to ``t``."""
-        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+    def forecast(self, track: TrackState, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The track's mean and covariance predicted to ``t`` (the OUE growth since its last update)."""
+        return kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+
+    def within_gate(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -> bool:
+        """``z`` lies within ``gate`` (Mahalanobis²) of the predicted ``mean``, ``cov``."""
         innovation = z - mean[:3]
         return bool(innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) <= self.p.gate)
-
-    def updated(self, track: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState:
-        """The track predicted to ``t`` and updated with ``z`` (Kalman)."""
-        mean, cov = kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
-        mean, cov = kf_update(mean, cov, z, r)
-        return TrackState(mean, cov, t, t)
 
     def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
         """A measurement outside a confirmed track's gate may agree with its restart candidate: once
@@ -159,9 +157,12 @@ class Tracker:
         if candidate is None:
             return False
         state, count, since = candidate
-        if t - since > self.p.confirm_within or not self.gate(state, z, r, t):
+        if t - since > self.p.confirm_within:
             return False
-        state = self.updated(state, z, r, t)
+        mean, cov = self.forecast(state, t)
+        if not self.within_gate(mean, cov, z, r):
+            return False
+        state = TrackState(*kf_update(mean, cov, z, r), t, t)
         if count + 1 >= self.p.confirm_after:
             self.tracks[pid] = state
             del self.candidates[pid]
