@@ -74,3 +74,15 @@ def test_a_tracker_override_reaches_the_tracker():
     cell = Cell(load_scenario("exp1"), tracker={"drop_after": 4.0})
     assert tracker_params(cell.assembly, "main").drop_after == 4.0
     assert tracker_params(Cell(load_scenario("exp1")).assembly, "main").drop_after == 2.0
+
+
+def test_a_planner_override_reaches_the_arm_planner():
+    from cease_cell.builders import arm_planner_params
+    from cease_sim.cell import Cell
+    from cease_sim.scenario import load_scenario
+
+    planning = cell_overrides({"planner.sce_padding": 0.2})["planning"]
+    cell = Cell(load_scenario("handover"), planner=True, planning=planning)
+    assert arm_planner_params(cell.assembly, "main").planner.sce_padding == 0.2
+    with pytest.raises(ValueError, match="unknown parameter 'planner.nope'"):
+        cell_overrides({"planner.nope": 1.0})

@@ -37,7 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="NAME=V1,V2",
         help="a Cell field (scheduler_hz, min_pixels), a CoosParams field (gamma, alpha, smooth_sigma, a_max, ...), "
-        "ssm.<field>, tracker.<field> or potentials.<field>",
+        "ssm.<field>, tracker.<field>, potentials.<field> or planner.<field>",
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
     sweep.add_argument(
@@ -125,7 +125,8 @@ def run_coverage_command(args: argparse.Namespace) -> int:
 
 
 def _grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
-    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.`` and ``potentials.<field>``."""
+    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.``, ``potentials.`` and
+    ``planner.<field>``."""
     import itertools
 
     from cease_model.coos import CoosParams

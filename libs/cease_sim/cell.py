@@ -40,6 +40,7 @@ class Cell:
     planning_thread: bool = False  # the planner plans off its service thread (for real-time deployments)
     oracle: bool = False  # the tracker knows the people exactly (:mod:`.oracle`): a bound, not a policy
     tracker: dict[str, float] = field(default_factory=dict)  # the tracker's parameters set (deploy file's names)
+    planning: dict[str, float] = field(default_factory=dict)  # the arm planner's PlannerParams set (its margins)
 
     def deploy_table(self) -> dict[str, Any]:
         """The deploy-file tables this cell amounts to (what ``cease check`` would show for it)."""
@@ -48,6 +49,8 @@ class Cell:
             "arm_driver": {"params": {"watchdog": {} if self.watchdog is None else {"enabled": self.watchdog}}},
             "tracker": {"params": dict(self.tracker)},
         }
+        if self.planning:
+            services["arm_planner"] = {"params": {"planner": dict(self.planning)}}
         if self.ssm is not None:
             services["arm_driver"]["params"]["ssm"] = dict(self.ssm.__dict__)
         rigs = [

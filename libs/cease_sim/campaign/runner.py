@@ -33,9 +33,11 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
     fields (and its potentials' ``potentials.<field>``) replaced, ``ssm`` from the campaign's
     :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>`` replaced (``ssm.off=1``: none), the tracker's
-    ``tracker.<field>``, and the ``Cell`` fields (cast to their type); an unknown name raises ``ValueError``."""
+    ``tracker.<field>``, the arm planner's ``planner.<field>`` (its ``PlannerParams``), and the ``Cell`` fields (cast
+    to their type); an unknown name raises ``ValueError``."""
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
+    from cease_model.planning import PlannerParams
     from cease_model.safe_region import PotentialParams
     from cease_model.ssm import SsmParams
     from services.tracker.service import TrackerParams
@@ -46,6 +48,7 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
         "ssm.": {*SsmParams.__dataclass_fields__, "off"},
         "tracker.": set(TrackerParams.__dataclass_fields__),
         "potentials.": set(PotentialParams.__dataclass_fields__),
+        "planner.": set(PlannerParams.__dataclass_fields__),
     }
     group = {p: {k[len(p) :]: v for k, v in params.items() if k.startswith(p)} for p in known}
     coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
@@ -57,6 +60,8 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
     if group["tracker."]:
         out["tracker"] = group["tracker."]
+    if group["planner."]:
+        out["planning"] = group["planner."]
     ssm = group["ssm."]
     ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in ssm.items() if k != "off"}
     out["ssm"] = None if ssm.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
