@@ -31,7 +31,7 @@ class PlannerParams:
     """Margins (m), SCE envelope inflation, planning budget and the joint-space resolution of checks (rad)."""
 
     padding: float = 0.03  # links against the octree and boxes
-    sce_padding: float = 0.05  # links against SCE envelopes
+    sce_padding: float = 0.15  # links against SCE envelopes (chosen on training campaigns, README "Parameters")
     sce_sigmas: float = 2.0  # an SCE's envelope grows by this many position standard deviations ...
     sce_max_growth: float = 0.15  # ... up to this much
     sce_min_certainty: float = 0.05  # SCEs less certain than this are left to the octree and the CPE
