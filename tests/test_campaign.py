@@ -5,6 +5,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from cease_model.arm import load_jaka_zu7
 from cease_model.cell import default_coos
 from cease_model.policies import make_policy, static_states, working_volume_points
 from cease_sim.campaign.metrics import NEAR_MISS_M, calibration_pairs, contacts
@@ -14,6 +15,8 @@ from cease_sim.campaign.stats import bootstrap, poisson_rate, reliability, wilso
 from cease_sim.campaign.toml_out import dumps
 from cease_sim.human import PARTS, part_label
 from cease_sim.scenario import build_scenario
+
+ARM = load_jaka_zu7()
 
 
 def test_toml_writer_round_trips_a_scenario_table():
@@ -59,6 +62,22 @@ def test_the_link_hold_family_puts_a_hand_on_a_links_path_after_the_arm_started(
     arm = holder.get("right_arm") or holder.get("left_arm")
     first_move = arm["shoulder"]["times"][1]
     assert first_move >= 2.0
+
+
+def test_nobody_touches_the_arm_when_a_scene_starts():
+    """Scene 87 once drew a person standing in the arm's start pose (all four policies then "touched" them from t =
+    0 for the whole scene); such a draw is drawn again."""
+    from copy import deepcopy
+
+    from cease_sim.campaign.scenes import clear_at_start
+
+    table, _ = draw_scene(87, 12.0)
+    assert clear_at_start(table)
+    touching = deepcopy(table)
+    base = build_scenario(table, "test").arm.waypoints[0]
+    tool = ARM.tcp_positions(base)[0]
+    touching["people"][0]["position"] = [float(tool[0]), float(tool[1]), -0.75]  # standing where the tool is
+    assert not clear_at_start(touching)
 
 
 def test_seed_ranges_are_training_or_evaluation():

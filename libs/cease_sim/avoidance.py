@@ -44,7 +44,7 @@ def avoidance_scenario(
     return replace(base, people=(person,), name=f"{base.name}-{position}"), target
 
 
-def _clearance(arm_caps: np.ndarray, people: np.ndarray) -> float:
+def people_clearance(arm_caps: np.ndarray, people: np.ndarray) -> float:
     """Smallest surface distance between any arm capsule and any body capsule (negative: they overlap)."""
     a, b = arm_caps[:, None, :3], arm_caps[:, None, 3:6]
     c, d = people[None, :, :3], people[None, :, 3:6]
@@ -90,7 +90,7 @@ class ContactMetric:
     def on_joint_state(self, msg: Message) -> None:
         t, q = msg.stamp_ns * 1e-9, msg.body["q"]
         people, _ = self.scenario.shapes(t)
-        self.clearance.append((t, _clearance(self.arm.capsule_segments(q)[0], people)))
+        self.clearance.append((t, people_clearance(self.arm.capsule_segments(q)[0], people)))
         self.moving.append(bool(np.abs(msg.body["qd"]).max() > 0.01))
         self.tcp.append(self.arm.tcp_positions(q)[0])
         if self.reached_at is None and np.max(np.abs(q - self.scenario.arm.waypoints[-1])) <= self.goal_tolerance:

@@ -22,8 +22,10 @@ The family is ``FAMILIES[seed % 5]``, so every five consecutive seeds hold one s
   point); a passer-by (40 %).
 - ``crowd``: three people: one at the front, one at a side or behind a rig, and a passer-by or a link holder.
 
-Everyone who is not already standing at the table at t = 0 (30 %) walks in from out of view (3.4 m in front,
-3.6 m at the side, 3.2 m behind the base) at a peak walking speed of 1.2–1.8 m/s, leaving at 0–20 % of the scene.
+Nobody touches the arm at t = 0 (a draw with someone within 5 cm of the arm's start pose is drawn again, as one
+that leaves a role no stance). Everyone who is not already standing at the table at t = 0 (30 %) walks in from out
+of view (3.4 m in front, 3.6 m at the side, 3.2 m behind the base) at a peak walking speed of 1.2–1.8 m/s, leaving
+at 0–20 % of the scene.
 Passers-by walk along the front (x 1.1–1.6 m) from one side to the other at 1.0–1.6 m/s. At the table people
 stop, and from t ≥ 1.5 s reach again and again (pauses 0.3–2 s) with the hand nearer to the target: a point on or
 near the arm's path (its links' axes ± 10 cm) or over the table (x −0.3–0.8 m, y ±0.9 m, 10–40 cm up), at least
@@ -43,6 +45,7 @@ import numpy as np
 from cease_model.arm import load_jaka_zu7
 from cease_model.policies import static_states
 
+from ..avoidance import people_clearance
 from ..scenario import build_scenario
 from .arm_tasks import draw_task, link_path_points, tool_path
 from .families import FAMILY_BUILDERS, SceneError
@@ -50,6 +53,7 @@ from .toml_out import dumps
 
 FAMILIES = ("front_reach", "side_reach", "link_hold", "handover", "crowd")
 EVALUATION_START = 10_000  # seeds below are training scenes, from here on evaluation scenes
+START_CLEARANCE = 0.05  # m: the least distance from anyone to the arm's start pose at t = 0
 SCENE_STREAM = 7013
 CELL: dict[str, Any] = {
     "camera": {"width": 160, "height": 120, "fov_h_deg": 72.0, "fov_v_deg": 58.0, "rate_hz": 30.0},
@@ -84,26 +88,35 @@ def draw_scene(seed: int, duration: float) -> tuple[dict[str, Any], dict[str, An
     """Scene ``seed``: its scenario table and what was drawn (family, task, people)."""
     rng = np.random.default_rng([SCENE_STREAM, seed])
     family = FAMILIES[seed % len(FAMILIES)]
-    for _ in range(20):  # another task when this one leaves a role no stance
+    for _ in range(20):  # another task when this one leaves a role no stance or starts touching someone
         kind, task = draw_task(_arm(), rng)
         try:
             people = FAMILY_BUILDERS[family](rng, link_path_points(_arm(), task), tool_path(_arm(), task), duration)
-            break
         except SceneError:
             continue
+        names = [p.name for p in people]
+        table = {
+            "name": f"campaign-{seed}",
+            "description": f"campaign scene {seed}: {family}, {kind} task, people: {', '.join(names)}",
+            "duration": float(duration),
+            **CELL,
+            "rigs": _rigs(),
+            "arm": task,
+            "people": [p.table() for p in people],
+        }
+        if clear_at_start(table):
+            break
     else:
-        raise ValueError(f"scene {seed}: no task in 20 leaves every role of {family} a stance")
-    names = [p.name for p in people]
-    table = {
-        "name": f"campaign-{seed}",
-        "description": f"campaign scene {seed}: {family}, {kind} task, people: {', '.join(names)}",
-        "duration": float(duration),
-        **CELL,
-        "rigs": _rigs(),
-        "arm": task,
-        "people": [p.table() for p in people],
-    }
+        raise ValueError(f"scene {seed}: no task in 20 leaves every role of {family} a stance clear of the arm")
     return table, {"seed": seed, "family": family, "task": kind, "people": names}
+
+
+def clear_at_start(table: dict[str, Any]) -> bool:
+    """Whether everyone in scenario ``table`` is at least ``START_CLEARANCE`` from the arm's start pose at t = 0."""
+    scenario = build_scenario(table, "campaign")
+    people, _ = scenario.shapes(0.0)
+    arm = _arm().capsule_segments(np.asarray(scenario.arm.waypoints[0]))[0]
+    return len(people) == 0 or people_clearance(arm, people) >= START_CLEARANCE
 
 
 def scene_path(out: Path, seed: int) -> Path:
