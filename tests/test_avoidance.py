@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cease_model.arm import load_jaka_zu7
-from cease_sim.avoidance import POSITIONS, _clearance, avoidance_scenario
+from cease_sim.avoidance import POSITIONS, avoidance_scenario, people_clearance
 from cease_sim.human import PARTS, part_label
 from cease_sim.reach import arm_angles_to, reaching_person
 from cease_sim.scenario import load_scenario
@@ -31,7 +31,7 @@ def test_the_hand_is_held_on_the_arms_path(position):
     np.testing.assert_allclose(hand[:3], target, atol=0.005)
     w = base.arm.waypoints
     q = w[0] + POSITIONS[position] * (w[-1] - w[0])
-    assert _clearance(ARM.capsule_segments(q)[0], caps) < 0  # the straight sweep would touch the hand
+    assert people_clearance(ARM.capsule_segments(q)[0], caps) < 0  # the straight sweep would touch the hand
 
 
 def test_a_target_out_of_reach_is_a_clear_error():
