@@ -127,13 +127,16 @@ def test_services_on_zenoh_beat_and_the_watchdog_watches_every_beat():
     beats = {f"{s.service}/{s.instance}" for s in w.streams if s.topic == "heartbeat"}
     assert beats == set(w.required) and "tracker/main" in beats  # every service the arm depends on
     ages = params.watchdog.ages
-    assert {s.max_age for s in w.streams if s.topic == "heartbeat"} == {ages.heartbeat}  # the sim's labels detector
+    planner = {s.max_age for s in w.streams if s.topic == "heartbeat" and s.service == "arm_planner"}
+    assert planner == {ages.heartbeat_planner}  # its map handlers and planning thread share one interpreter
+    others = {s.max_age for s in w.streams if s.topic == "heartbeat" and s.service != "arm_planner"}
+    assert others == {ages.heartbeat}  # the sim's labels detector
     cell = assembly.cell  # a learned detector on the left rig: its perception gets the longer age
     names = {"left": "mediapipe"}
     rigs = tuple(replace(r, detector=replace(r.detector, name=names.get(r.name, r.detector.name))) for r in cell.rigs)
     learned = watched(replace(assembly, cell=replace(cell, rigs=rigs)), params)
     slow = {s.name for s in learned.streams if s.topic == "heartbeat" and s.max_age == ages.heartbeat_detector}
-    assert slow == {"perception/left/heartbeat"}
+    assert slow - {"arm_planner/main/heartbeat"} == {"perception/left/heartbeat"}
     bus, seen = LockstepTransport(), []
     Node(bus, "t", "arm_driver", "main").subscribe("tracker", "main", "heartbeat", "cease/heartbeat/v1", seen.append)
     Node(bus, "t", "tracker", "main").heartbeat(50.0)

@@ -46,6 +46,7 @@ def watched(a: Assembly, params: ArmDriverParams) -> Watched | None:
         for name in a.required():
             service, inst = name.split("/")
             age = ages.heartbeat_detector if service == "perception" and inst in learned else ages.heartbeat
+            age = ages.heartbeat_planner if service == "arm_planner" else age
             streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", age))
     return Watched(tuple(streams), a.required())
 

@@ -33,7 +33,8 @@ class StreamAges:
     frames (perception drops frames on a busy machine), the 50 Hz head angles five; each below the 200 ms a stop must
     take at most. A service's 100 Hz heartbeat (on Zenoh) six periods: a hang is a stop within 60 ms + one control
     period of the driver, and a handler may take 50 ms; perception with a learned detector (40–65 ms a frame on two
-    shared cores) gets 120 ms."""
+    shared cores) gets 120 ms, and so does the arm planner (its cloud and map handlers and its planning thread share
+    one interpreter: beats 61–69 ms old tripped a restarted planner's cell into stop after stop on a loaded machine)."""
 
     sces: float = 0.18
     vision_trajectory: float = 0.18
@@ -42,6 +43,7 @@ class StreamAges:
     head_angles: float = 0.1
     heartbeat: float = 0.06
     heartbeat_detector: float = 0.12
+    heartbeat_planner: float = 0.12
 
 
 @dataclass(frozen=True)
