@@ -42,12 +42,12 @@ def watched(a: Assembly, params: ArmDriverParams) -> Watched | None:
     if a.planner:
         streams.append(Stream("arm_planner", "main", "status", "cease/planner_status/v1", ages.planner_status))
     if a.heartbeat_hz:  # a hung service: its thread stops turning long before a 10 Hz stream looks old
-        learned = {r.name for r in a.cell.rigs if r.detector.name != "labels"}  # a network per frame: longer handlers
+        # longer handlers: a network per frame; the planner's map handlers and planning thread in one interpreter
+        longer = {f"perception/{r.name}": ages.heartbeat_detector for r in a.cell.rigs if r.detector.name != "labels"}
+        longer["arm_planner/main"] = ages.heartbeat_planner
         for name in a.required():
             service, inst = name.split("/")
-            age = ages.heartbeat_detector if service == "perception" and inst in learned else ages.heartbeat
-            age = ages.heartbeat_planner if service == "arm_planner" else age
-            streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", age))
+            streams.append(Stream(service, inst, "heartbeat", "cease/heartbeat/v1", longer.get(name, ages.heartbeat)))
     return Watched(tuple(streams), a.required())
 
 

@@ -116,9 +116,11 @@ class Tracker:
         if track is None or (count and t - since > self.p.confirm_within):
             self.restart(pid, z, r, t)
             return
-        stale = t - track.last_seen > self.p.regate_after  # unmeasured too long: it starts again where it is seen
-        mean, cov = self.forecast(track, t)
-        if not stale and not self.within_gate(mean, cov, z, r):
+        if t - track.last_seen > self.p.regate_after:  # unmeasured too long: it starts again where it is seen
+            self.restart(pid, z, r, t)
+            return
+        fused = self.fused(track, z, r, t)
+        if fused is None:
             self.gated += 1  # a false detection or a left/right swap: the track keeps its prediction ...
             if self.challenge(pid, z, r, t):
                 return
@@ -131,10 +133,7 @@ class Tracker:
                     self.candidates[pid], self.gated_run[pid] = (new_track(z, r, t, self.p.sigma_v0), 1, t), 0
             return
         self.gated_run[pid] = 0
-        if stale:
-            self.restart(pid, z, r, t)
-            return
-        self.tracks[pid] = TrackState(*kf_update(mean, cov, z, r), t, t)
+        self.tracks[pid] = fused
         if count:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
@@ -144,10 +143,14 @@ class Tracker:
         """The track's mean and covariance predicted to ``t`` (the OUE growth since its last update)."""
         return kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
 
-    def within_gate(self, mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -> bool:
-        """``z`` lies within ``gate`` (Mahalanobis²) of the predicted ``mean``, ``cov``."""
+    def fused(self, state: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState | None:
+        """``state`` predicted to ``t`` and updated with ``z``, or ``None`` when ``z`` lies outside ``gate``
+        (Mahalanobis²) of the prediction."""
+        mean, cov = self.forecast(state, t)
         innovation = z - mean[:3]
-        return bool(innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) <= self.p.gate)
+        if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
+            return None
+        return TrackState(*kf_update(mean, cov, z, r), t, t)
 
     def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
         """A measurement outside a confirmed track's gate may agree with its restart candidate: once
@@ -157,12 +160,9 @@ class Tracker:
         if candidate is None:
             return False
         state, count, since = candidate
-        if t - since > self.p.confirm_within:
+        state = self.fused(state, z, r, t) if t - since <= self.p.confirm_within else None
+        if state is None:
             return False
-        mean, cov = self.forecast(state, t)
-        if not self.within_gate(mean, cov, z, r):
-            return False
-        state = TrackState(*kf_update(mean, cov, z, r), t, t)
         if count + 1 >= self.p.confirm_after:
             self.tracks[pid] = state
             del self.candidates[pid]
@@ -234,7 +234,7 @@ class Tracker:
         ids, out = sorted(set(self.tracks) - set(self.tentative)), []
         for pid in ids:
             tr = self.tracks[pid]
-            mean, cov = kf_predict(tr.mean, tr.cov, max(now - tr.stamp, 0.0), self.p.a_max)
+            mean, cov = self.forecast(tr, now)
             if np.trace(cov[:3, :3]) > 3 * self.p.max_position_var:
                 cov *= 3 * self.p.max_position_var / np.trace(cov[:3, :3])
             out.append(TrackState(mean, cov, now, tr.last_seen))
