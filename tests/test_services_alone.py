@@ -248,3 +248,25 @@ def test_a_lost_track_seen_again_elsewhere_is_tentative_and_one_unmeasured_long_
     np.testing.assert_allclose(shown[0].body["x"][0], there, atol=0.01)
     assert ids_at[4.1] == [BODY] and ids_at[4.2] == []  # 2 s (drop_after) after its last measurement: gone
     assert b.service.dropped == 1
+
+
+def test_the_tracker_keeps_two_hands_apart_through_left_right_swaps(cell):
+    """Every third frame the detector exchanges the hands' labels; with the detector's lateral noise (σ 14 cm) the
+    exchanged measurements pass the gate, so fused as labelled they would drag both tracks towards each other."""
+    b = Bench(cell, "tracker", "main")
+    rh, lh = part_label(0, 2), part_label(0, 4)
+    right, left = np.array([0.7, -0.2, 0.3]), np.array([0.7, 0.2, 0.3])
+    for k in range(30):
+        labels = [lh, rh] if k % 3 == 2 and k > 3 else [rh, lh]
+        obs = _observation("left", rh, right, 1e-4) | {
+            "ids": np.array(labels, np.int32),
+            "positions": np.array([right, left]),
+            "covariances": np.array([np.eye(3) * 0.14**2] * 2),
+            "pixels": np.array([100, 100], np.int32),
+        }
+        b.feed(0.02 + 0.033 * k, "perception", "left", "observations", "cease/observations/v1", obs)
+    b.bus.run_until(1.1)
+    tracks = b.service.tracks
+    np.testing.assert_allclose(tracks[rh].mean[:3], right, atol=0.005)
+    np.testing.assert_allclose(tracks[lh].mean[:3], left, atol=0.005)
+    assert b.service.gated == 0

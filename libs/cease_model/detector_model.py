@@ -12,9 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .parts import PARTS
-
-SWAP = {"RA": "LA", "LA": "RA", "RH": "LH", "LH": "RH"}
+from .parts import MIRROR, PARTS
 
 
 @dataclass(frozen=True)
@@ -96,10 +94,10 @@ def apply_detector_model(truth: TruthParts, p: DetectorModelParams, rng: np.rand
     names = list(truth.part)
     index = {(int(who), name): i for i, (who, name) in enumerate(zip(truth.person, truth.part, strict=True))}
     for i, name in enumerate(truth.part):
-        if int(truth.person[i]) in swapped and name in SWAP:
-            j = index.get((int(truth.person[i]), SWAP[name]))
+        if int(truth.person[i]) in swapped and name in MIRROR:
+            j = index.get((int(truth.person[i]), MIRROR[name]))
             if j is None:  # the mirror part is not in view: this one is reported under its name
-                names[i] = SWAP[name]
+                names[i] = MIRROR[name]
             else:  # the label is reported where the mirror part is
                 pos[i], cov[i] = truth.position[j], truth.cov[j]
     sigma_px = np.maximum(p.min_pixel_sigma, p.pixel_sigma_frac * np.asarray(truth.person_px, float))

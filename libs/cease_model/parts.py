@@ -28,6 +28,9 @@ DEFAULT_PARTS = (
     Part("LH", 0.05, 0.035),
 )
 PARTS = tuple(p.name for p in DEFAULT_PARTS)
+# the left/right counterparts a pose detector exchanges (a person's arms and hands together); the first pair decides
+MIRROR_PAIRS = (("RH", "LH"), ("RA", "LA"))
+MIRROR = {a: b for pair in MIRROR_PAIRS for a, b in (pair, pair[::-1])}
 
 
 def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
@@ -58,3 +61,13 @@ def part_extents(parts: tuple[Part, ...], people: int) -> dict[int, tuple[float,
     tracked centre, upright), for ``people`` people."""
     ext, axis = part_table(parts, people, "extent"), part_table(parts, people, "rest_axis")
     return {i: tuple(float(e * a) for a in axis[i]) for i, e in ext.items() if e > 0}
+
+
+def mirror_groups(parts: tuple[Part, ...], people: int) -> tuple[tuple[tuple[int, int], ...], ...]:
+    """Per person, the part id pairs of :data:`MIRROR_PAIRS` that ``parts`` has (none for a person without the
+    deciding pair)."""
+    index, n = {p.name: k for k, p in enumerate(parts)}, len(parts)
+    if not set(MIRROR_PAIRS[0]) <= set(index):
+        return ()
+    pairs = [(index[a], index[b]) for a, b in MIRROR_PAIRS if a in index and b in index]
+    return tuple(tuple((part_label(i, a, n), part_label(i, b, n)) for a, b in pairs) for i in range(people))

@@ -49,6 +49,25 @@ def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -
     return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
 
 
+def mirror_swapped(
+    priors: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    measured: tuple[tuple[np.ndarray, np.ndarray] | None, tuple[np.ndarray, np.ndarray] | None],
+) -> bool:
+    """Not in the paper: whether the measurements ``(z, r)`` labelled with a left/right pair of parts fit the pair's
+    predicted tracks ``(mean, cov)`` better exchanged — a pose detector's left/right confusion. Compares the Gaussian
+    negative log-likelihoods ``d² + ln|S|`` (``S = P + r``) summed over the pair's measurements (either may be
+    ``None``), so a track that has grown uncertain does not take its counterpart's measurements."""
+
+    def nll(prior: tuple[np.ndarray, np.ndarray], z: np.ndarray, r: np.ndarray) -> float:
+        s = prior[1][:3, :3] + r
+        d = z - prior[0][:3]
+        return float(d @ np.linalg.solve(s, d) + np.linalg.slogdet(s)[1])
+
+    pairs = [(k, m) for k, m in enumerate(measured) if m is not None]
+    direct = sum(nll(priors[k], *m) for k, m in pairs)
+    return sum(nll(priors[1 - k], *m) for k, m in pairs) < direct
+
+
 def new_track(z: np.ndarray, r: np.ndarray, stamp: float, sigma_v: float) -> TrackState:
     """A track at a first measurement: position from it, velocity 0 with standard deviation ``sigma_v``."""
     cov = np.zeros((6, 6))

@@ -17,6 +17,8 @@ from cease_model.safe_region import SafeRegionGrid, initial_safe_region, t_s
 from cease_model.tracking import TrackState, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
+from .association import unswapped
+
 
 @dataclass(frozen=True)
 class TrackerParams:
@@ -24,6 +26,7 @@ class TrackerParams:
     part_radius: dict[int, float]
     rest_axis: dict[int, np.ndarray] = field(default_factory=dict)  # each part's axis at rest (orientation's zero)
     a_max: float = 5.0
+    mirror: tuple[tuple[tuple[int, int], ...], ...] = ()  # per person: left/right pairs, hands first (swaps undone)
     v_max: float = 2.0
     d_max: float = 3.0
     sigma_v0: float = 0.5
@@ -99,7 +102,8 @@ class Tracker:
         directions = b.get("directions")
         if directions is not None and (len(directions) != n or len(b.get("direction_var", ())) != n):
             raise ValueError(f"directions: {len(directions)} directions for {n} ids (and one variance each)")
-        for k, (pid, z, r) in enumerate(zip(b["ids"].tolist(), b["positions"], b["covariances"], strict=True)):
+        ids = unswapped(b["ids"].tolist(), b["positions"], b["covariances"], self.p.mirror, lambda i: self.prior(i, t))
+        for k, (pid, z, r) in enumerate(zip(ids, b["positions"], b["covariances"], strict=True)):
             if pid not in self.p.part_radius:
                 raise ValueError(f"ids: unknown part id {pid}")
             if directions is not None and np.any(directions[k]):
@@ -142,6 +146,11 @@ class Tracker:
     def forecast(self, track: TrackState, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The track's mean and covariance predicted to ``t`` (the OUE growth since its last update)."""
         return kf_predict(track.mean, track.cov, max(t - track.stamp, 0.0), self.p.a_max)
+
+    def prior(self, pid: int, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Part ``pid``'s confirmed track predicted to ``t`` (``None``: no confirmed track)."""
+        track = self.tracks.get(pid)
+        return None if track is None or pid in self.tentative else self.forecast(track, t)
 
     def fused(self, state: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState | None:
         """``state`` predicted to ``t`` and updated with ``z``, or ``None`` when ``z`` lies outside ``gate``
