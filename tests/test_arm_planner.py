@@ -147,3 +147,21 @@ def test_in_line_planning_repeats_exactly_whatever_planned_before():
     _run(_blob(ARM.tcp_positions(0.3 * START + 0.7 * GOAL)[0], seed=1), 3.0)  # other plans draw from OMPL meanwhile
     again, _, _ = _run(obstacle, 3.0)
     np.testing.assert_array_equal(np.array([q for _, q, _ in again.q]), np.array([q for _, q, _ in alone.q]))
+
+
+def test_the_driver_joins_a_trajectory_that_starts_a_little_off_the_arm_without_a_jump():
+    """Within ``start_tolerance`` the arm eases onto the trajectory (half the limits) instead of stepping there in
+    one control period — the teleport that counted as 10 ms of moving contact in campaign scenes."""
+    bus = LockstepTransport()
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS)
+    planner = Node(bus, "t", "arm_planner", "main")
+    off = START + np.array([0.03, 0.0, -0.02, 0.0, 0.0, 0.0])
+    body = {"id": 1, "kind": "replan", "segment": 0, "t0_ns": int(0.1e9), "dt": 0.01, "q": np.tile(off, (10, 1))}
+    bus.at(int(0.1e9), lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    qs = []
+    driver.node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", lambda m: qs.append(m.body))
+    bus.run_until(1.0)
+    assert driver.trajectory_id == 1
+    qd = np.array([m["qd"] for m in qs])
+    assert np.abs(qd).max() <= 0.5 * LIMITS.velocity[0] * 1.01
+    np.testing.assert_allclose(driver.q, off, atol=1e-9)

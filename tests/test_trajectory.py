@@ -5,6 +5,8 @@ from cease_model.trajectory import (
     JointLimits,
     SampledTrajectory,
     brake_along,
+    hold,
+    joined,
     min_jerk_segment,
     time_parameterize,
     within_limits,
@@ -58,3 +60,21 @@ def test_then_joins_only_continuous_trajectories():
     assert len(a.then(b).q) == 15
     with pytest.raises(ValueError, match="tail"):
         a.then(SampledTrajectory(0.1, 0.01, np.ones((5, 6))))
+
+
+def test_a_trajectory_starting_off_the_arm_is_joined_within_half_the_limits():
+    traj = min_jerk_segment(np.zeros(6), np.full(6, 0.5), 1.0, LIMITS, t0=2.0)
+    gap = np.array([0.03, -0.05, 0.0, 0.0, 0.01, 0.0])
+    out = joined(traj, gap, 2.0, LIMITS)
+    np.testing.assert_allclose(out(1.5)[0], traj(2.0)[0] + gap)  # before and at the join: where the arm is
+    np.testing.assert_allclose(out(2.0)[0], gap, atol=1e-12)
+    np.testing.assert_allclose(out(3.5)[0], traj(3.5)[0])  # the gap faded out
+    assert out.t0 == traj.t0
+    offset = out.q[: len(traj.q)] - traj.q
+    v = np.diff(offset, axis=0) / traj.dt
+    a = np.diff(v, axis=0) / traj.dt
+    assert np.abs(v).max() <= 0.5 * 1.5 * 1.01 and np.abs(a).max() <= 0.5 * 4.0 * 1.05
+    late = joined(hold(np.zeros(6), 0.0), gap, 6e4, LIMITS)  # a hold from long ago: from t on, a few samples
+    assert late.t0 == pytest.approx(6e4) and len(late.q) < 60
+    np.testing.assert_allclose(late(6e4)[0], gap)
+    np.testing.assert_allclose(late.goal, np.zeros(6))

@@ -103,18 +103,39 @@ def hold(q: np.ndarray, t0: float, dt: float = 0.01) -> SampledTrajectory:
 def min_jerk_segment(
     q0: np.ndarray, q1: np.ndarray, duration: float, limits: JointLimits, t0: float, dt: float = 0.01
 ) -> SampledTrajectory:
-    """Straight joint-space segment rest to rest with the minimum-jerk profile ``s = 10τ³ − 15τ⁴ + 6τ⁵``, lasting
-    ``duration`` or longer if the limits need it (peak speed ``1.875 Δ/T``, peak acceleration ``5.774 Δ/T²``)."""
+    """Straight joint-space segment rest to rest with the minimum-jerk profile (:func:`min_jerk`), lasting
+    ``duration`` or longer if the limits need it (:func:`min_jerk_duration`)."""
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-    delta = np.abs(q1 - q0)
-    need = max(
+    duration = max(duration, min_jerk_duration(q1 - q0, limits), dt)
+    times = np.append(np.arange(0.0, duration, dt), duration)
+    q = q0 + min_jerk(times / duration)[:, None] * (q1 - q0)
+    return resample(times, q, t0, dt)
+
+
+def min_jerk(tau: np.ndarray) -> np.ndarray:
+    """The minimum-jerk profile ``s = 10τ³ − 15τ⁴ + 6τ⁵`` (τ in [0, 1])."""
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def min_jerk_duration(delta: np.ndarray, limits: JointLimits) -> float:
+    """The shortest minimum-jerk move by ``delta`` within ``limits`` (peak speed ``1.875 Δ/T``, peak acceleration
+    ``5.774 Δ/T²``)."""
+    delta = np.abs(delta)
+    return max(
         float(np.max(1.875 * delta / limits.velocity)), float(np.max(np.sqrt(5.7735 * delta / limits.acceleration)))
     )
-    duration = max(duration, need, dt)
-    tau = np.append(np.arange(0.0, duration, dt), duration) / duration
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    q = q0 + s[:, None] * (q1 - q0)
-    return resample(np.append(np.arange(0.0, duration, dt), duration), q, t0, dt)
+
+
+def joined(traj: SampledTrajectory, gap: np.ndarray, t: float, limits: JointLimits) -> SampledTrajectory:
+    """``traj`` from time ``t`` on (from its start if later), offset by ``gap`` there, the offset fading out along
+    a minimum-jerk profile within half of ``limits``: a trajectory that starts off where the arm is joins it without
+    a jump (the rest of the limits left to ``traj``'s own motion)."""
+    start = max(t, traj.t0)
+    span = max(min_jerk_duration(gap, limits.scaled(0.5, 0.5)), traj.dt)
+    t0 = traj.t0 + traj.dt * np.floor((start - traj.t0) / traj.dt)  # on traj's grid, from the sample before ``t``
+    times = t0 + traj.dt * np.arange(int(np.ceil((max(traj.end, start + span) - t0) / traj.dt - 1e-9)) + 1)
+    fade = 1.0 - min_jerk(np.clip((times - start) / span, 0.0, 1.0))
+    return SampledTrajectory(float(t0), traj.dt, traj(times) + fade[:, None] * np.asarray(gap, float))
 
 
 def resample(times: np.ndarray, q: np.ndarray, t0: float, dt: float) -> SampledTrajectory:

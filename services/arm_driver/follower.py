@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cease_model.trajectory import JointLimits, SampledTrajectory, brake_along, hold
+from cease_model.trajectory import JointLimits, SampledTrajectory, brake_along, hold, joined
 
 Trajectory = Callable[[np.ndarray | float], np.ndarray]
 
@@ -24,6 +24,12 @@ class Follower:
         self.braking = False
 
     def follow(self, trajectory: Trajectory) -> None:
+        """Follow ``trajectory`` from the present path time; a sampled one starting off the present set-point (within
+        the driver's ``start_tolerance``) is joined to it without a jump (:func:`cease_model.trajectory.joined`)."""
+        if isinstance(trajectory, SampledTrajectory):
+            gap = self.trajectory(self.tau)[0] - trajectory(self.tau)[0]
+            if np.abs(gap).max() > 1e-9:
+                trajectory = joined(trajectory, gap, self.tau, self.limits)
         self.trajectory, self.braking = trajectory, False
 
     def stop(self) -> None:
