@@ -1,10 +1,10 @@
-"""Before fusion: a pose detector's left/right swaps undone (the likelihood test, the per-person relabelling) and the
-time a measurement was taken."""
+"""Left/right swaps of a pose detector undone before fusion: the likelihood test, the per-person relabelling, and
+the tracker keeping two hands apart through swapped frames."""
 
 import numpy as np
 
 from cease_model.parts import DEFAULT_PARTS, Part, mirror_groups, part_label
-from cease_model.tracking import capture_time, mirror_swapped
+from cease_model.tracking import mirror_swapped
 from services.tracker.association import unswapped
 
 RA, RH, LA, LH = (part_label(0, k) for k in (1, 2, 3, 4))
@@ -53,10 +53,3 @@ def test_a_swapped_frame_is_relabelled_with_the_arms_and_a_doubled_label_is_left
     assert unswapped([RH, LH, RA], z[[1, 0, 2]], r, groups, priors.get) == [RH, LH, RA]
     assert unswapped([RH, RH, RA], z, r, groups, priors.get) == [RH, RH, RA]  # a false detection beside it
     assert unswapped([RH, LH], z[:2], r[:2], groups, {RH: _prior(R_HAND)}.get) == [RH, LH]  # no left track yet
-
-
-def test_measurements_are_fused_at_their_frames_time_unless_it_is_unknown_or_implausible():
-    assert capture_time(9.95, 10.0, 0.5) == 9.95
-    assert capture_time(0.0, 10.0, 0.5) == 10.0  # no capture time
-    assert capture_time(8.0, 10.0, 0.5) == 10.0  # older than max_latency: a clock gone astray
-    assert capture_time(10.2, 10.0, 0.5) == 10.0  # from the future

@@ -139,24 +139,6 @@ def test_the_detector_error_model_misses_small_people_and_delays_a_frame():
     found = [BODY in m.body["ids"].tolist() for m in obs]
     assert len(obs) == 60
     assert sum(found[1:31]) <= 8 and sum(found[32:]) >= 14  # p ≈ 0.07 vs 0.73 (README); frame 31 is one frame late
-    stamps = [m.body["frame_stamp_ns"] * 1e-9 - m.stamp_ns * 1e-9 for m in obs[1:]]
-    np.testing.assert_allclose(stamps, -1 / 30, atol=1e-6)  # each names the frame it measured, one frame before
-
-
-def test_the_tracker_fuses_a_late_measurement_at_its_frames_time(cell):
-    """A part moving at 1 m/s, each measurement 50 ms late: fused at its capture time the published SCE is where
-    the part is now; fused at arrival (no capture time) it lags ~5 cm."""
-    lags = {}
-    for known in (True, False):
-        b = Bench(cell, "tracker", "main")
-        for k in range(20):
-            t = 0.02 + 0.033 * k
-            x = np.array([1.0, t - 0.05, 0.3])
-            obs = _observation("left", BODY, x, 1e-4) | {"frame_stamp_ns": round((t - 0.05) * 1e9) if known else 0}
-            b.feed(t, "perception", "left", "observations", "cease/observations/v1", obs)
-        last = b.published("sces", "cease/sces/v1", 0.02 + 0.033 * 19 + 0.015)[-1]
-        lags[known] = last.stamp_ns * 1e-9 - last.body["x"][0][1]
-    assert abs(lags[True]) < 0.01 and lags[False] == pytest.approx(0.05, abs=0.015)
 
 
 def test_tracker_publishes_when_every_rig_reported_or_after_the_coalescing_window(cell):

@@ -108,7 +108,6 @@ class PartMeasurements:
     pixels: np.ndarray
     directions: np.ndarray | None = None  # (N, 3) world unit vectors along the limb; zero rows where not seen
     direction_var: np.ndarray | None = None  # (N,) their angular variance (rad²)
-    stamp_ns: int | None = None  # capture time of the frame measured, if not the frame given (a detector's delay)
 
 
 def part_measurements(

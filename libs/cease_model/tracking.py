@@ -49,13 +49,6 @@ def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -
     return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
 
 
-def capture_time(frame_s: float, received_s: float, max_latency: float) -> float:
-    """Not in the paper: when measurements were taken — their frame's capture time, so that a detector's latency is
-    predicted over rather than fused as the present; the time they arrived when the frame's time is unknown (≤ 0)
-    or not within ``max_latency`` before it (a clock gone astray)."""
-    return frame_s if frame_s > 0.0 and 0.0 <= received_s - frame_s <= max_latency else received_s
-
-
 def mirror_swapped(
     priors: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     measured: tuple[tuple[np.ndarray, np.ndarray] | None, tuple[np.ndarray, np.ndarray] | None],

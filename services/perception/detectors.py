@@ -6,7 +6,7 @@ perfectly with ``error_model = false``; ``mediapipe`` (real RGB-D frames) is reg
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -73,7 +73,7 @@ class LabelDetector:
         truth = part_measurements(self.ctx.camera, depth, labels, usable, rotation, centre, k, self.ctx.surface_offset)
         if not self.settings.error_model:
             return truth
-        self.pending.append(replace(self.modelled(truth, labels, usable, rotation, centre), stamp_ns=body["stamp_ns"]))
+        self.pending.append(self.modelled(truth, labels, usable, rotation, centre))
         return self.pending[0]
 
     def modelled(

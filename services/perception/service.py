@@ -82,7 +82,7 @@ class Perception:
             cam, depth, rot, centre, arm_capsules(self.arm, self.q), p.padding_offset, p.padding_scale
         )
         valid = (depth > 0) & ~robot
-        meas = self.detector.measure(msg.body | {"stamp_ns": stamp}, depth, valid, rot, centre)
+        meas = self.detector.measure(msg.body, depth, valid, rot, centre)
         body = {
             "rig": p.rig,
             "ids": meas.ids,
@@ -91,7 +91,7 @@ class Perception:
             "pixels": meas.pixels,
             "camera_position": centre,
             "camera_quaternion": quat,
-            "frame_stamp_ns": stamp if meas.stamp_ns is None else meas.stamp_ns,  # of the frame measured
+            "frame_stamp_ns": stamp,
         }
         if meas.directions is not None:
             body |= {"directions": meas.directions, "direction_var": meas.direction_var}

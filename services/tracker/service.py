@@ -1,7 +1,9 @@
 """Tracker: fuses every rig's part measurements into SCEs, keeps each rig's safe region, publishes both with
-certainty and the CPE against the arm's plan. Event-driven (issue 16): the SCEs go out as soon as every rig's
-observations of a frame time are in, or ``coalesce_s`` after the first of them when a rig is late; a ``publish_hz``
-heartbeat publishes them when no observations come (and the safe regions, which evolve on their own timer)."""
+certainty and the CPE against the arm's plan.
+
+Event-driven (issue 16): the SCEs go out as soon as every rig's observations of a frame time are in, or
+``coalesce_s`` after the first of them when a rig is late; a ``publish_hz`` heartbeat publishes them when no
+observations come (and the safe regions, which evolve on their own timer)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import numpy as np
 from cease_model.arm import ArmModel
 from cease_model.orientation import LimbTrack, limb_new, limb_predict, limb_update
 from cease_model.safe_region import SafeRegionGrid, initial_safe_region, t_s
-from cease_model.tracking import TrackState, capture_time, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
+from cease_model.tracking import TrackState, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import unswapped
@@ -45,7 +47,6 @@ class TrackerParams:
     max_position_var: float = 25.0
     publish_hz: float = 10.0  # heartbeat: SCEs at least this often, and the safe regions
     safe_region_hz: float = 15.0
-    max_latency: float = 0.5  # s: measurements are fused at their frame's capture time if at most this old
     coalesce_s: float = 0.010  # how long the other rigs' observations of a frame time are awaited
 
 
@@ -90,9 +91,8 @@ class Tracker:
         return name
 
     def on_observations(self, msg: Message) -> None:
-        b = msg.body
-        self._rig(b["rig"])
-        t = capture_time(b["frame_stamp_ns"] * 1e-9, msg.stamp_ns * 1e-9, self.p.max_latency)
+        self._rig(msg.body["rig"])
+        b, t = msg.body, msg.stamp_ns * 1e-9
         self.frame_stamp_ns = max(self.frame_stamp_ns, b["frame_stamp_ns"])
         n = len(b["ids"])
         if not (len(b["positions"]) == len(b["covariances"]) == n):
