@@ -1,5 +1,5 @@
-"""Left/right swaps of a pose detector undone before fusion: the likelihood test, the per-person relabelling, and
-the tracker keeping two hands apart through swapped frames."""
+"""Left/right swaps of a pose detector undone before fusion: the likelihood test and the per-person relabelling (the
+tracker keeping two hands apart through swapped frames is in ``test_services_alone.py``)."""
 
 import numpy as np
 

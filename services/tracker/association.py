@@ -4,6 +4,7 @@ backend); fused under their labels, such frames drag both tracks towards each ot
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 
 import numpy as np
@@ -25,11 +26,11 @@ def unswapped(
     arms' measurements, centroids of long limbs, are too biased to decide). ``prior(pid)``: part ``pid``'s confirmed
     track predicted to the measurements' time, ``None`` when it has none (the person keeps its labels then). A label
     measured twice in one message (a false detection beside a real one) is left to the gate."""
-    out = list(ids)
-    once = {pid: k for k, pid in enumerate(ids) if ids.count(pid) == 1}
+    out, counts = list(ids), Counter(ids)
+    once = {pid: k for k, pid in enumerate(ids) if counts[pid] == 1}
     for group in groups:
         a, b = group[0]
-        if ids.count(a) + ids.count(b) == 0 or not (ids.count(a) <= 1 and ids.count(b) <= 1):
+        if not counts[a] + counts[b] or max(counts[a], counts[b]) > 1:
             continue
         pa, pb = prior(a), prior(b)
         if pa is None or pb is None:
