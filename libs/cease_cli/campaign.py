@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import time
 from pathlib import Path
 
@@ -27,6 +29,14 @@ def register(kinds: argparse._SubParsersAction) -> None:
     c.add_argument("--jobs", type=int, default=2, help="parallel processes")
     c.add_argument("--duration", type=float, default=15.0, help="simulated seconds per scene")
     c.set_defaults(run=run_campaign_command)
+    p = kinds.add_parser(
+        "compare",
+        help="one policy against each other, paired on the same scenes, over one or more campaign directories",
+    )
+    p.add_argument("dirs", type=Path, nargs="+", help="campaign output directories (campaign.json, runs.csv)")
+    p.add_argument("--policy", default="cease", help="the policy compared with every other one")
+    p.add_argument("--out", type=Path, default=None, help="also write the comparison as JSON here")
+    p.set_defaults(run=run_compare_command)
 
 
 def run_campaign_command(args: argparse.Namespace) -> int:
@@ -55,4 +65,31 @@ def run_campaign_command(args: argparse.Namespace) -> int:
         f"wrote {args.out / 'campaign.json'}, runs.csv, summary.csv, table.txt, "
         + ", ".join(Path(f).name for f in report["figures"])
     )
+    return 0
+
+
+def run_compare_command(args: argparse.Namespace) -> int:
+    from cease_sim.campaign import paired
+
+    campaigns = []
+    for d in args.dirs:
+        try:
+            info = json.loads((d / "campaign.json").read_text())
+            with (d / "runs.csv").open(newline="") as f:
+                table = list(csv.DictReader(f))
+        except (OSError, ValueError) as e:
+            raise ValueError(f"dirs: {d} is not a finished campaign ({e})") from e
+        campaigns.append((str(d), info, table))
+    table = paired.pooled(campaigns)
+    result = paired.comparisons(table, args.policy)
+    if not result:
+        raise ValueError(f"--policy: {args.policy} is not among the campaigns' policies, or ran alone")
+    n = len({r["seed"] for r in table})
+    print(f"{n} scenes from {len(campaigns)} campaign(s)")
+    print(paired.text(result, args.policy))
+    if args.out is not None:
+        args.out.write_text(
+            json.dumps({"scenes": n, "dirs": [str(d) for d in args.dirs], args.policy: result}, indent=1)
+        )
+        print(f"wrote {args.out}")
     return 0

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from . import paired
 from .stats import bootstrap, poisson_rate, reliability, wilson
 
 ROW_FIELDS = [
@@ -122,6 +123,7 @@ def build(
         }
         for r in worst
     ]
+    report["paired"] = paired.comparisons(table)  # CEASE against each baseline on the same scenes
     report["scene_list"] = scenes
     return report, table
 
@@ -134,7 +136,7 @@ def write_csv(path: Path, table: list[dict[str, Any]], fields: list[str]) -> Non
 
 
 def text_table(report: dict[str, Any]) -> str:
-    """The per-policy table with 95 % intervals."""
+    """The per-policy table with 95 % intervals, then CEASE's paired differences to each baseline (if it ran)."""
 
     def ci(v: list[float] | None, digits: int = 2) -> str:
         if v is None or None in v:
@@ -160,4 +162,6 @@ def text_table(report: dict[str, Any]) -> str:
             f"{num(q['p50'], '6.3f')} {num(p['productivity'], '6.3f')} {ci(p['productivity_ci95'], 3):>15s} "
             f"{num(p['coverage_avg'], '6.3f')} {ci(p['coverage_avg_ci95'], 3):>15s}"
         )
+    if report.get("paired"):
+        lines.append(paired.text(report["paired"]))
     return "\n".join(lines)

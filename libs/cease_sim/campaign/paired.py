@@ -1,0 +1,117 @@
+"""One policy against each other on the same scenes: paired differences with 95 % intervals.
+
+Every policy of a campaign runs the same scenes, so "fewer contacts than each baseline" is a paired question: per
+scene the difference of moving contacts, productivity and visible coverage, with a percentile bootstrap over the
+scenes (both policies' figures resampled together), and an exact two-sided sign test (McNemar's) on the scenes that
+one policy touched with the arm moving and the other did not. Pairing removes the scene-to-scene spread that the
+per-policy intervals carry, which is most of it: the same hard scenes are hard for every policy.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from .stats import bootstrap
+
+Row = dict[str, Any]
+
+
+def sign_test(only_a: int, only_b: int) -> float:
+    """Exact two-sided p-value of McNemar's test: ``only_a`` scenes touched by A alone, ``only_b`` by B alone; under
+    "neither is safer" each of them is A's with probability ½."""
+    n = only_a + only_b
+    return 1.0 if n == 0 else float(stats.binomtest(only_a, n, 0.5).pvalue)
+
+
+def _by_seed(table: list[Row], policy: str) -> dict[int, Row]:
+    return {int(r["seed"]): r for r in table if r["policy"] == policy}
+
+
+def _ratio_gap(seg_a: np.ndarray, seg_b: np.ndarray, ref: np.ndarray) -> float:
+    total = ref.sum()
+    return float((seg_a.sum() - seg_b.sum()) / total) if total else float("nan")
+
+
+def _rounded(value: float, ci: tuple[float, float]) -> dict[str, Any]:
+    return {"diff": round(value, 4), "ci95": [round(ci[0], 4), round(ci[1], 4)]}
+
+
+def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
+    """``a`` − ``b`` over the scenes both ran (rows as :func:`cease_sim.campaign.report.rows` gives them)."""
+    rows_a, rows_b = _by_seed(table, a), _by_seed(table, b)
+    seeds = sorted(set(rows_a) & set(rows_b))
+    if not seeds:
+        raise ValueError(f"policies: {a} and {b} share no scene")
+    pa, pb = [rows_a[s] for s in seeds], [rows_b[s] for s in seeds]
+
+    def col(rows: list[Row], key: str) -> np.ndarray:
+        return np.array([float(r[key]) for r in rows])
+
+    contacts = col(pa, "contacts_moving") - col(pb, "contacts_moving")
+    touched_a, touched_b = col(pa, "contacts_moving") > 0, col(pb, "contacts_moving") > 0
+    only_a, only_b = int(np.sum(touched_a & ~touched_b)), int(np.sum(touched_b & ~touched_a))
+    seg_a, seg_b, ref = col(pa, "segments"), col(pb, "segments"), col(pa, "reference_segments")
+    coverage = col(pa, "coverage_avg") - col(pb, "coverage_avg")
+    families: dict[str, Any] = {}
+    for family in sorted({r["family"] for r in pa}):
+        gap = coverage[np.array([r["family"] == family for r in pa])]
+        families[family] = {"scenes": len(gap), **_rounded(gap.mean(), bootstrap((gap,), np.mean))}
+    return {
+        "scenes": len(seeds),
+        "contacts_moving": [int(col(pa, "contacts_moving").sum()), int(col(pb, "contacts_moving").sum())],
+        "contacts_moving_per_scene": _rounded(contacts.mean(), bootstrap((contacts,), np.mean)),
+        "scenes_touched_alone": [only_a, only_b],
+        "sign_test_p": round(sign_test(only_a, only_b), 4),
+        "productivity": _rounded(_ratio_gap(seg_a, seg_b, ref), bootstrap((seg_a, seg_b, ref), _ratio_gap)),
+        "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
+        "coverage_avg_by_family": families,
+    }
+
+
+def comparisons(table: list[Row], policy: str = "cease") -> dict[str, dict[str, Any]]:
+    """``policy`` against every other policy of ``table`` (none when it is absent or alone)."""
+    names = list(dict.fromkeys(r["policy"] for r in table))
+    if policy not in names:
+        return {}
+    return {other: paired(table, policy, other) for other in names if other != policy}
+
+
+def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
+    """The paired differences as lines of text, one per baseline."""
+
+    def f(d: dict[str, Any], digits: int = 3) -> str:
+        return f"{d['diff']:+.{digits}f} [{d['ci95'][0]:+.{digits}f}, {d['ci95'][1]:+.{digits}f}]"
+
+    lines = [f"{policy} − baseline, paired on the same scenes (95 % bootstrap intervals):"]
+    for other, c in comparisons_.items():
+        worst = min(c["coverage_avg_by_family"].items(), key=lambda kv: kv[1]["diff"])
+        lines.append(
+            f"  vs {other:7s} moving contacts {c['contacts_moving'][0]} vs {c['contacts_moving'][1]}, per scene "
+            f"{f(c['contacts_moving_per_scene'])}; scenes touched alone {c['scenes_touched_alone'][0]} vs "
+            f"{c['scenes_touched_alone'][1]} (sign test p {c['sign_test_p']:.3f}); productivity "
+            f"{f(c['productivity'])}; coverage {f(c['coverage_avg'])}, worst family {worst[0]} {f(worst[1])}"
+        )
+    return "\n".join(lines)
+
+
+def pooled(campaigns: list[tuple[str, dict[str, Any], list[Row]]]) -> list[Row]:
+    """The rows of several campaigns (``(name, campaign.json, runs.csv rows)``) as one table, refused when they
+    overlap in scenes, mix training and evaluation seeds, or ran different cells or scene lengths (the field named)."""
+    first_name, first, _ = campaigns[0]
+    seen: dict[int, str] = {}
+    out: list[Row] = []
+    for name, info, table in campaigns:
+        for key in ("split", "duration_s", "cell"):
+            if info.get(key) != first.get(key):
+                raise ValueError(
+                    f"{key}: {name} differs from {first_name} ({info.get(key)!r:.80} vs {first.get(key)!r:.80})"
+                )
+        for seed in {int(r["seed"]) for r in table}:
+            if seed in seen:
+                raise ValueError(f"seed: scene {seed} is in both {seen[seed]} and {name}")
+            seen[seed] = name
+        out.extend(table)
+    return out
