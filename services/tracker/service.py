@@ -13,11 +13,12 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.orientation import LimbTrack, limb_new, limb_predict, limb_update
-from cease_model.safe_region import SafeRegionGrid, initial_safe_region, t_s
+from cease_model.safe_region import SafeRegionGrid
 from cease_model.tracking import TrackState, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import unswapped
+from .safe_regions import SafeRegions
 
 
 @dataclass(frozen=True)
@@ -67,13 +68,7 @@ class Tracker:
             "dropped": self.dropped,
             "tracks": len(self.tracks),
         }
-        self.depth = {rig: initial_safe_region(grids[rig], params.d_max) for rig in params.rigs}
-        self.update = {
-            rig: t_s(self.depth[rig], grids[rig], params.v_max, 1e-3, np.full(grids[rig].size, params.d_max))
-            for rig in params.rigs
-        }
-        self.seen = {rig: np.full(grids[rig].size, np.nan) for rig in params.rigs}
-        self.sr_stamp = 0.0
+        self.regions = SafeRegions(grids, params.rigs, params.d_max, params.v_max)
         self.plan: tuple[float, np.ndarray] | None = None  # the arm plan's step and capsules per step
         self.frame_stamp_ns = -1  # the newest frame any fused observation came from (latency tracing)
         self.pending: set[str] = set()  # rigs whose observations came since the SCEs were last published
@@ -207,22 +202,10 @@ class Tracker:
             self.limbs[pid] = limb_update(limb, d, var, t, self.p.alpha_max)
 
     def on_visibility(self, msg: Message) -> None:
-        rig = self._rig(msg.body["rig"])
-        cells, free = msg.body["cells"], msg.body["free_depth"]
-        grid = self.grids[rig]
-        if len(cells) != len(free) or (len(cells) and (cells.min() < 0 or cells.max() >= grid.size)):
-            raise ValueError(f"cells: {len(cells)} cells / {len(free)} depths, indices must be in [0, {grid.size})")
-        # the deepest view of each cell since the last update counts
-        self.seen[rig][cells] = np.fmax(self.seen[rig][cells], np.clip(free, 0.0, self.p.d_max))
+        self.regions.seen_free(self._rig(msg.body["rig"]), msg.body["cells"], msg.body["free_depth"])
 
     def evolve_safe_regions(self) -> None:
-        """``T_s`` for every rig over the time since the last update, with the cells seen meanwhile."""
-        now = self.node.now()
-        dt, self.sr_stamp = max(now - self.sr_stamp, 1e-6), now
-        for rig, grid in self.grids.items():
-            self.update[rig] = t_s(self.depth[rig], grid, self.p.v_max, dt, self.seen[rig])
-            self.depth[rig] = self.update[rig].depth
-            self.seen[rig].fill(np.nan)
+        self.regions.evolve(self.node.now())
 
     def on_plan(self, msg: Message) -> None:
         self.plan = (msg.body["dt"], self.arm.capsule_segments(msg.body["q"]))
@@ -250,17 +233,8 @@ class Tracker:
         return ids, out
 
     def publish_safe_regions(self) -> None:
-        for rig, up in self.update.items():
-            self.node.publish(
-                f"safe_region/{rig}",
-                "cease/safe_region/v1",
-                {
-                    "rig": rig,
-                    "depth": up.depth,
-                    "reason": up.reason.astype(np.uint8),
-                    "source": up.source.astype(np.int32),
-                },
-            )
+        for rig, body in self.regions.messages().items():
+            self.node.publish(f"safe_region/{rig}", "cease/safe_region/v1", body)
 
     def publish_sces(self) -> None:
         now = self.node.now()
