@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from . import paired
+from .paired import comparisons
+from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
 
 ROW_FIELDS = [
@@ -123,7 +124,7 @@ def build(
         }
         for r in worst
     ]
-    report["paired"] = paired.comparisons(table)  # CEASE against each baseline on the same scenes
+    report["paired"] = comparisons(table)  # CEASE against each baseline on the same scenes
     report["scene_list"] = scenes
     return report, table
 
@@ -163,5 +164,5 @@ def text_table(report: dict[str, Any]) -> str:
             f"{num(p['coverage_avg'], '6.3f')} {ci(p['coverage_avg_ci95'], 3):>15s}"
         )
     if report.get("paired"):
-        lines.append(paired.text(report["paired"]))
+        lines.append(paired_text(report["paired"]))
     return "\n".join(lines)
