@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cease_model.parts import limb_links, mirror_groups, part_extents
+from cease_model.parts import body_reach, limb_links, mirror_groups, part_extents
 from cease_runtime.bus import Node
 from services.arm_driver.backend import ArmContext
 from services.arm_driver.service import ArmDriver, ArmDriverParams
@@ -129,6 +129,7 @@ def tracker_params(a: Assembly, instance: str) -> TrackerParams:
         "part_radius": a.cell.part_table("radius"),
         "rest_axis": {i: np.array(v) for i, v in a.cell.part_table("rest_axis").items()},
         "mirror": mirror_groups(a.cell.parts, a.cell.people),
+        "reach": body_reach(a.cell.parts, a.cell.people),
         "a_max": c.a_max,
         "v_max": c.potentials.v_max,
         "d_max": c.d_max,

@@ -153,7 +153,10 @@ def _parts(raw: dict[str, Any]) -> tuple[Part, ...]:
         extent = float(p.get("extent", getattr(defaults.get(p["name"]), "extent", 0.0)))
         if not 0.0 <= extent <= 1.5:
             raise ValueError(f"parts.{i}.extent: need 0–1.5 m, got {extent}")
-        out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest), extent))
+        reach = float(p.get("reach", getattr(defaults.get(p["name"]), "reach", 0.0)))
+        if not 0.0 <= reach <= 3.0:
+            raise ValueError(f"parts.{i}.reach: need 0–3 m from the Body's centre (0: no bound), got {reach}")
+        out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest), extent, reach))
     return tuple(out)
 
 

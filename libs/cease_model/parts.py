@@ -10,22 +10,26 @@ from typing import Any
 class Part:
     """A tracked part: its SCE radius (m), how far its seen surface lies in front of its centre (m), its axis at
     rest and ``extent``: how far (m) the part reaches either way along that axis from the centre it is tracked by
-    (SSM keeps that segment; the limbs between parts are :data:`LIMB_LINKS`)."""
+    (SSM keeps that segment; the limbs between parts are :data:`LIMB_LINKS`); ``reach``: how far (m) the part's centre
+    can be from its person's Body centre (0: no bound; the tracker refuses a measurement or a track beyond it)."""
 
     name: str
     radius: float
     surface_offset: float
     rest_axis: tuple[float, float, float] = (0.0, 0.0, -1.0)  # the limb's direction at rest (a hanging arm)
     extent: float = 0.0
+    reach: float = 0.0
 
 
-# the paper's five; radii of the SCEs, and the surface offset perception pushes a seen centroid back by
+# the paper's five; radii of the SCEs, and the surface offset perception pushes a seen centroid back by; reach: a
+# shoulder sits about 0.3 m from the torso's centre, an elbow up to 0.35 m and a hand 0.7 m beyond it for a tall
+# adult (the simulated people: at most 0.44 m for an arm, 0.64 m for a hand)
 DEFAULT_PARTS = (
     Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # hips → shoulders; ± 0.4 m: about half hip-to-crown
-    Part("RA", 0.05, 0.035),
-    Part("RH", 0.05, 0.035),
-    Part("LA", 0.05, 0.035),
-    Part("LH", 0.05, 0.035),
+    Part("RA", 0.05, 0.035, reach=0.7),
+    Part("RH", 0.05, 0.035, reach=1.0),
+    Part("LA", 0.05, 0.035, reach=0.7),
+    Part("LH", 0.05, 0.035, reach=1.0),
 )
 PARTS = tuple(p.name for p in DEFAULT_PARTS)
 # the left/right counterparts a pose detector exchanges (a person's arms and hands together); the first pair decides
@@ -61,6 +65,20 @@ def part_extents(parts: tuple[Part, ...], people: int) -> dict[int, tuple[float,
     tracked centre, upright), for ``people`` people."""
     ext, axis = part_table(parts, people, "extent"), part_table(parts, people, "rest_axis")
     return {i: tuple(float(e * a) for a in axis[i]) for i, e in ext.items() if e > 0}
+
+
+def body_reach(parts: tuple[Part, ...], people: int) -> dict[int, tuple[int, float]]:
+    """``{part id: (its person's Body id, reach)}`` of the parts with a reach (none when ``parts`` has no Body)."""
+    names = [p.name for p in parts]
+    if "Body" not in names:
+        return {}
+    body, n = names.index("Body"), len(parts)
+    return {
+        part_label(i, k, n): (part_label(i, body, n), p.reach)
+        for i in range(people)
+        for k, p in enumerate(parts)
+        if p.reach > 0
+    }
 
 
 def mirror_groups(parts: tuple[Part, ...], people: int) -> tuple[tuple[tuple[int, int], ...], ...]:

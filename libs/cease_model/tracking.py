@@ -76,6 +76,18 @@ def new_track(z: np.ndarray, r: np.ndarray, stamp: float, sigma_v: float) -> Tra
     return TrackState(np.concatenate([z, np.zeros(3)]), cov, stamp, stamp)
 
 
+def beyond_reach(z: np.ndarray, z_cov: np.ndarray, body: np.ndarray, body_cov: np.ndarray, reach: float) -> bool:
+    """Whether a part at ``z`` (covariance ``z_cov``) lies more than ``reach`` from its person's Body centre ``body``
+    (covariance ``body_cov``) by over 3 standard deviations of their distance: it cannot be that person's part (a
+    false detection, or a track that coasted away). Not in the paper (README "Decisions", issue 15)."""
+    d = np.asarray(z, float) - np.asarray(body, float)
+    dist = float(np.linalg.norm(d))
+    if dist <= reach:
+        return False
+    u = d / dist
+    return dist - reach > 3.0 * float(np.sqrt(max(u @ (np.asarray(z_cov) + np.asarray(body_cov)) @ u, 0.0)))
+
+
 def tracks_to_sces(
     tracks: list[TrackState],
     radius: np.ndarray,

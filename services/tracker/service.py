@@ -14,7 +14,7 @@ import numpy as np
 from cease_model.arm import ArmModel
 from cease_model.orientation import LimbTrack, limb_new, limb_predict, limb_update
 from cease_model.safe_region import SafeRegionGrid
-from cease_model.tracking import TrackState, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
+from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import unswapped
@@ -37,6 +37,8 @@ class TrackerParams:
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
     # tentative again: a false detection must not move a lost track beside the arm)
     drop_after: float = 2.0  # s: a track unmeasured this long is dropped; the safe region covers what is unseen
+    reach: dict[int, tuple[int, float]] = field(default_factory=dict)  # part id → (its Body's id, reach m)
+    reach_fresh: float = 0.3  # s: a Body track measured this recently (and after the part) bounds the parts' reach
     reseed_after: int = 3  # this many measurements of a part in a row outside its gate: the track is lost, restart
     confirm_after: int = 3  # a part's first track is published once this many measurements agreed ...
     confirm_within: float = 0.5  # ... within this long (s); else it starts over
@@ -60,12 +62,14 @@ class Tracker:
         self.gated_run: dict[int, int] = {}  # per part: measurements in a row outside the gate
         self.reseeded = 0
         self.dropped = 0  # tracks forgotten after ``drop_after`` unmeasured
+        self.detached = 0  # measurements refused and tracks forgotten beyond their Body's reach
         self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
         self.candidates: dict[int, tuple[TrackState, int, float]] = {}  # restarts of confirmed tracks, unconfirmed
         node.details["tracker"] = lambda: {
             "gated": self.gated,
             "reseeded": self.reseeded,
             "dropped": self.dropped,
+            "detached": self.detached,
             "tracks": len(self.tracks),
         }
         self.regions = SafeRegions(grids, params.rigs, params.d_max, params.v_max)
@@ -101,6 +105,9 @@ class Tracker:
         for k, (pid, z, r) in enumerate(zip(ids, b["positions"], b["covariances"], strict=True)):
             if pid not in self.p.part_radius:
                 raise ValueError(f"ids: unknown part id {pid}")
+            if self.out_of_reach(pid, z, r, t):
+                self.detached += 1
+                continue
             if directions is not None and np.any(directions[k]):
                 self.observe_limb(pid, directions[k], float(b["direction_var"][k]), t)
             self.measure(pid, z, r, t)
@@ -137,6 +144,18 @@ class Tracker:
             self.tentative[pid] = (count + 1, since)
             if count + 1 >= self.p.confirm_after:
                 del self.tentative[pid]
+
+    def out_of_reach(self, pid: int, z: np.ndarray, z_cov: np.ndarray, t: float) -> bool:
+        """Part ``pid`` at ``z`` would be beyond the reach of its person's Body track (confirmed, measured within
+        ``reach_fresh`` and after the part's own track: a lost Body must not push away parts seen meanwhile)."""
+        body_id, reach = self.p.reach.get(pid, (0, 0.0))
+        body, mine = self.tracks.get(body_id), self.tracks.get(pid)
+        if body is None or body_id in self.tentative or t - body.last_seen > self.p.reach_fresh:
+            return False
+        if mine is not None and mine.last_seen >= body.last_seen:
+            return False
+        mean, cov = self.forecast(body, t)
+        return beyond_reach(z, z_cov, mean[:3], cov[:3, :3], reach)
 
     def forecast(self, track: TrackState, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The track's mean and covariance predicted to ``t`` (the OUE growth since its last update)."""
@@ -211,15 +230,16 @@ class Tracker:
         self.plan = (msg.body["dt"], self.arm.capsule_segments(msg.body["q"]))
 
     def drop_lost(self, now: float) -> None:
-        """Forget the tracks unmeasured for ``drop_after``: their envelopes would have grown over the whole cell
-        (stopping the arm under SSM for a part that left, or for a false detection); where a person may be unseen
-        the safe region's potential SCEs stand for them (paper §IV-C)."""
-        for pid in [i for i, tr in self.tracks.items() if now - tr.last_seen > self.p.drop_after]:
-            del self.tracks[pid]
-            self.tentative.pop(pid, None)
-            self.candidates.pop(pid, None)
-            self.gated_run.pop(pid, None)
-            self.dropped += 1
+        """Forget the tracks unmeasured for ``drop_after`` (their envelopes would have grown over the whole cell,
+        stopping the arm under SSM for a part that left; the safe region's potential SCEs stand for the unseen,
+        paper §IV-C) and those predicted beyond their Body's reach (coasted away from the person)."""
+        for pid, tr in list(self.tracks.items()):
+            lost = now - tr.last_seen > self.p.drop_after
+            if lost or self.out_of_reach(pid, self.forecast(tr, now)[0][:3], np.zeros((3, 3)), now):
+                for state in (self.tracks, self.tentative, self.candidates, self.gated_run):
+                    state.pop(pid, None)
+                self.dropped += lost
+                self.detached += not lost
 
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
         """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""
