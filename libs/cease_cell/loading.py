@@ -4,6 +4,7 @@ and arm task as the defaults of a simulated cell. Errors name the field: ``Value
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -140,20 +141,26 @@ def _boxes(raw: dict[str, Any], world: dict[str, Any] | None) -> tuple[np.ndarra
     return arr, tuple(b["name"] for b in boxes)
 
 
+def _given(part: dict[str, Any], default: Part | None, key: str, fallback: Any) -> Any:
+    """A ``[[parts]]`` entry's ``key``, else the paper's part of that name's, else ``fallback``."""
+    return part.get(key, getattr(default, key, fallback))
+
+
 def _parts(raw: dict[str, Any]) -> tuple[Part, ...]:
     if "parts" not in raw:
         return DEFAULT_PARTS
     defaults = {p.name: p for p in DEFAULT_PARTS}
     out = []
     for i, p in enumerate(raw["parts"]):
-        offset = p.get("surface_offset", getattr(defaults.get(p["name"]), "surface_offset", None))
+        given = partial(_given, p, defaults.get(p["name"]))
+        offset = given("surface_offset", None)
         if offset is None:
             raise ValueError(f"parts.{i}.surface_offset: required for a part other than the paper's five")
-        rest = p.get("rest_axis", getattr(defaults.get(p["name"]), "rest_axis", (0.0, 0.0, -1.0)))
-        extent = float(p.get("extent", getattr(defaults.get(p["name"]), "extent", 0.0)))
+        rest = given("rest_axis", (0.0, 0.0, -1.0))
+        extent = float(given("extent", 0.0))
         if not 0.0 <= extent <= 1.5:
             raise ValueError(f"parts.{i}.extent: need 0–1.5 m, got {extent}")
-        reach = float(p.get("reach", getattr(defaults.get(p["name"]), "reach", 0.0)))
+        reach = float(given("reach", 0.0))
         if not 0.0 <= reach <= 3.0:
             raise ValueError(f"parts.{i}.reach: need 0–3 m from the Body's centre (0: no bound), got {reach}")
         out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest), extent, reach))

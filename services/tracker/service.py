@@ -145,17 +145,22 @@ class Tracker:
             if count + 1 >= self.p.confirm_after:
                 del self.tentative[pid]
 
-    def out_of_reach(self, pid: int, z: np.ndarray, z_cov: np.ndarray, t: float) -> bool:
-        """Part ``pid`` at ``z`` would be beyond the reach of its person's Body track (confirmed, measured within
-        ``reach_fresh`` and after the part's own track: a lost Body must not push away parts seen meanwhile)."""
-        body_id, reach = self.p.reach.get(pid, (0, 0.0))
-        body, mine = self.tracks.get(body_id), self.tracks.get(pid)
-        if body is None or body_id in self.tentative or t - body.last_seen > self.p.reach_fresh:
-            return False
-        if mine is not None and mine.last_seen >= body.last_seen:
-            return False
+    def reach_bound(self, pid: int, t: float, since: float) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """Part ``pid``'s person's Body track at ``t`` (centre, covariance) and the part's reach, when that Body bounds
+        it: confirmed, measured within ``reach_fresh`` and after ``since``, the part's own last measurement (a lost
+        Body must not push away the parts seen meanwhile)."""
+        bound = self.p.reach.get(pid)
+        body = None if bound is None else self.tracks.get(bound[0])
+        if body is None or bound[0] in self.tentative or not since < body.last_seen >= t - self.p.reach_fresh:
+            return None  # no Body, not yet confirmed, unmeasured for reach_fresh, or not since the part
         mean, cov = self.forecast(body, t)
-        return beyond_reach(z, z_cov, mean[:3], cov[:3, :3], reach)
+        return mean[:3], cov[:3, :3], bound[1]
+
+    def out_of_reach(self, pid: int, z: np.ndarray, z_cov: np.ndarray, t: float) -> bool:
+        """Part ``pid`` measured at ``z`` would be beyond the reach of its person's Body track."""
+        mine = self.tracks.get(pid)
+        bound = self.reach_bound(pid, t, -np.inf if mine is None else mine.last_seen)
+        return bound is not None and beyond_reach(z, z_cov, *bound)
 
     def forecast(self, track: TrackState, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The track's mean and covariance predicted to ``t`` (the OUE growth since its last update)."""
@@ -235,7 +240,8 @@ class Tracker:
         paper §IV-C) and those predicted beyond their Body's reach (coasted away from the person)."""
         for pid, tr in list(self.tracks.items()):
             lost = now - tr.last_seen > self.p.drop_after
-            if lost or self.out_of_reach(pid, self.forecast(tr, now)[0][:3], np.zeros((3, 3)), now):
+            bound = None if lost else self.reach_bound(pid, now, tr.last_seen)  # predicted only when bounded
+            if lost or (bound is not None and beyond_reach(self.forecast(tr, now)[0][:3], np.zeros((3, 3)), *bound)):
                 for state in (self.tracks, self.tentative, self.candidates, self.gated_run):
                     state.pop(pid, None)
                 self.dropped += lost

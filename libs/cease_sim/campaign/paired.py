@@ -50,8 +50,8 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
     def col(rows: list[Row], key: str) -> np.ndarray:
         return np.array([float(r[key]) for r in rows])
 
-    contacts = col(pa, "contacts_moving") - col(pb, "contacts_moving")
-    touched_a, touched_b = col(pa, "contacts_moving") > 0, col(pb, "contacts_moving") > 0
+    moving_a, moving_b = col(pa, "contacts_moving"), col(pb, "contacts_moving")
+    contacts, touched_a, touched_b = moving_a - moving_b, moving_a > 0, moving_b > 0
     only_a, only_b = int(np.sum(touched_a & ~touched_b)), int(np.sum(touched_b & ~touched_a))
     seg_a, seg_b, ref = col(pa, "segments"), col(pb, "segments"), col(pa, "reference_segments")
     coverage = col(pa, "coverage_avg") - col(pb, "coverage_avg")
@@ -61,7 +61,7 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         families[family] = {"scenes": len(gap), **_rounded(gap.mean(), bootstrap((gap,), np.mean))}
     return {
         "scenes": len(seeds),
-        "contacts_moving": [int(col(pa, "contacts_moving").sum()), int(col(pb, "contacts_moving").sum())],
+        "contacts_moving": [int(moving_a.sum()), int(moving_b.sum())],
         "contacts_moving_per_scene": _rounded(contacts.mean(), bootstrap((contacts,), np.mean)),
         "scenes_touched_alone": [only_a, only_b],
         "sign_test_p": round(sign_test(only_a, only_b), 4),
