@@ -165,3 +165,37 @@ def test_the_driver_joins_a_trajectory_that_starts_a_little_off_the_arm_without_
     qd = np.array([m["qd"] for m in qs])
     assert np.abs(qd).max() <= 0.5 * LIMITS.velocity[0] * 1.01
     np.testing.assert_allclose(driver.q, off, atol=1e-9)
+
+
+def test_clouds_before_the_first_joint_state_are_not_mapped_and_the_arm_is_filtered_after():
+    """A (restarted) planner that does not know where the arm is yet cannot tell the arm's own points from an
+    obstacle: it skips the cloud; once it knows, the arm's points are dropped and an obstacle's kept."""
+    from cease_model.octree import OctreeParams
+    from services.arm_planner.obstacles import Obstacles
+
+    caps = ARM.capsule_segments(START[None])[0]
+    on_arm = 0.5 * (caps[:, :3] + caps[:, 3:6])  # the middle of every link's axis
+    obstacles = Obstacles(ARM, PlannerParams(), OctreeParams(), np.zeros((0, 6)), (0.02, 0.03))
+    cloud = {"points": on_arm.astype(np.float32), "camera_position": CAMERA}
+    obstacles.insert_cloud(cloud, None, 0.0)
+    assert obstacles.skipped == 1 and len(obstacles.map.occupied_centres()) == 0
+    obstacles.insert_cloud(cloud, START, 0.1)
+    assert len(obstacles.map.occupied_centres()) == 0
+    obstacles.insert_cloud({**cloud, "points": np.array([[0.6, -0.6, 0.5]], np.float32)}, START, 0.2)
+    assert len(obstacles.map.occupied_centres()) == 1
+
+
+def test_a_planner_whose_ids_fall_behind_what_the_driver_follows_takes_up_from_there():
+    """A restarted planner starts its ids afresh: one newer than those it sent went to the driver before (here a
+    hold with id 10⁹ from the planner's key). The driver answers the older ones as refused, and the planner's next
+    ids go past what the driver follows: the arm still reaches its goal."""
+    bus = LockstepTransport()
+    params = ArmPlannerParams(np.stack([START, START, GOAL]), np.array([0.0, 0.5, 2.5]), False, LIMITS)
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS)
+    ArmPlanner(Node(bus, "t", "arm_planner", "main"), params, ARM)
+    before = Node(bus, "t", "arm_planner", "main")
+    body = {"id": 10**9, "kind": "replan", "segment": 0, "t0_ns": int(0.2e9), "dt": 0.01, "q": START[None]}
+    bus.at(int(0.2e9), lambda: before.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    bus.run_until(4.0)
+    assert driver.trajectory_id > 10**9
+    np.testing.assert_allclose(driver.q, GOAL, atol=0.02)

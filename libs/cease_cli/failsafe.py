@@ -67,6 +67,7 @@ class CellUnderTest:
         self.session = open_session(zenoh.Config.from_json5((folder / "client.json5").read_text()))
         self.events: list[tuple[int, str, str]] = []  # (arrival ns, stop|resume, reason)
         self.mode = ""
+        self.status: dict[str, dict] = {}  # the newest arm_status and planner status, for a timeout's message
         self._lock = threading.Lock()
         registry = default_registry()
 
@@ -74,13 +75,16 @@ class CellUnderTest:
             env = decode(sample.payload.to_bytes())
             body = registry.check(env.schema, env.body)
             with self._lock:
-                if str(sample.key_expr).endswith("/watchdog"):
+                topic = str(sample.key_expr).rsplit("/", 1)[-1]
+                if topic == "watchdog":
                     self.events.append((time.time_ns(), body["state"], body["reason"]))
                 else:
-                    self.mode = body["mode"]
+                    self.status[topic] = body
+                    self.mode = self.status["arm_status"]["mode"] if topic == "arm_status" else self.mode
 
-        base = f"cease/{self.cell}/arm_driver/main"
-        self._subs = [self.session.declare_subscriber(f"{base}/{t}", on_sample) for t in ("watchdog", "arm_status")]
+        keys = [f"cease/{self.cell}/arm_driver/main/{t}" for t in ("watchdog", "arm_status")]
+        keys.append(f"cease/{self.cell}/arm_planner/main/status")
+        self._subs = [self.session.declare_subscriber(k, on_sample) for k in keys]
 
     def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         end = time.monotonic() + timeout
@@ -92,8 +96,10 @@ class CellUnderTest:
         self.log.flush()
         tail = self.log_path.read_text().splitlines()[-12:]
         events = "\n".join(f"  {s}: {r}" for _, s, r in self.events[-6:])
+        status = "\n".join(f"  {k}: {b}" for k, b in self.status.items())
         raise TimeoutError(
-            f"failsafe: timed out waiting for {what}; mode {self.mode!r}, last events:\n{events}\n" + "\n".join(tail)
+            f"failsafe: timed out waiting for {what}; mode {self.mode!r}, last events:\n{events}\nnewest status:\n"
+            f"{status}\n" + "\n".join(tail)
         )
 
     def moving(self) -> bool:

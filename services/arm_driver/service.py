@@ -103,8 +103,10 @@ class ArmDriver:
 
     def on_trajectory(self, msg: Message) -> None:
         b = msg.body
-        if b["id"] <= self.trajectory_id:
-            return  # not newer than what is being followed (a late delivery)
+        if b["id"] == self.trajectory_id:
+            return  # being followed already
+        if b["id"] < self.trajectory_id:  # a late delivery, or a planner whose ids went back: answered, not followed
+            return self.refuse(b["id"], f"older than trajectory {self.trajectory_id}, being followed")
         if self.watchdog is not None:
             self.watchdog.plan(b["kind"], self.node.now())
         q = self.arm.check_configurations(b["q"])

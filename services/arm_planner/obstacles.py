@@ -31,6 +31,7 @@ class Obstacles:
         self.map_data: tuple | None = None
         self.last_sces: dict[str, Any] | None = None
         self.dirty = False
+        self.skipped = 0  # clouds that came before the first joint state
 
     def _pair(self) -> tuple[CollisionScene, CollisionScene]:
         """The obstacles with the full margins, and with them cut (half padding, SCE envelopes at the part's own
@@ -52,8 +53,13 @@ class Obstacles:
             scene.set_sces(body["x"], body["radius"], body["cov"], body["u"])
 
     def insert_cloud(self, body: dict[str, Any], q: np.ndarray | None, now: float) -> None:
-        """Integrate a rig's cloud: points on known boxes and on the arm itself are dropped first."""
-        caps = self.arm.capsule_segments(q)[0] if q is not None else np.zeros((0, 7))
+        """Integrate a rig's cloud: points on known boxes and on the arm itself are dropped first. Before the first
+        joint state the arm cannot be told from an obstacle: the cloud is skipped (a restarted planner would map the
+        arm into its own way)."""
+        if q is None:
+            self.skipped += 1
+            return
+        caps = self.arm.capsule_segments(q)[0]
         points = drop_known_points(body["points"], self.boxes, self.box_padding, caps, self.self_padding)
         self.map.insert(body["camera_position"], points, now)
         self.dirty = True

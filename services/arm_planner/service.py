@@ -90,20 +90,13 @@ class ArmPlanner:
         self.kind = ""
         self.published_at = -np.inf
         self.body: dict | None = None
-        self.next_id = max(node.now_ns() // 1_000_000, 1)  # ms of cell time: a restarted planner's ids are newer
+        self.next_id = 1
         self.last_blocked = ""
         self.last_cpe_replan = -np.inf
         self.retry_at = -np.inf
         self.done = False
-        self.counts = {
-            "replans": 0,
-            "no_path": 0,
-            "segments": 0,
-            "blocked_map": 0,
-            "blocked_cpe": 0,
-            "retreats": 0,
-            "tight_plans": 0,
-        }
+        kinds = ("replans", "no_path", "segments", "blocked_map", "blocked_cpe", "retreats", "tight_plans")
+        self.counts = dict.fromkeys(kinds, 0)
         self.plan_ms: list[float] = []
         node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
         node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND)
@@ -141,6 +134,9 @@ class ArmPlanner:
 
     def _publish(self, traj: SampledTrajectory, kind: str) -> None:
         self.trajectory, self.kind, self.published_at = traj, kind, self.now()
+        # newer than what the driver follows and at least the cell's ms: a restarted planner's ids are newer too
+        following = self.driver["trajectory_id"] if self.driver is not None else 0
+        self.next_id = max(self.next_id, following + 1, self.node.now_ns() // 1_000_000)
         self.body = {
             "id": self.next_id,
             "kind": kind,
