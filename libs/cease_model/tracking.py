@@ -49,31 +49,6 @@ def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -
     return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
 
 
-def gated_update(
-    mean: np.ndarray,
-    cov: np.ndarray,
-    t: float,
-    a_max: float,
-    z: np.ndarray,
-    r: np.ndarray,
-    gate: float,
-    maneuver: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray] | None:
-    """Not in the paper: predict by ``t`` (:func:`kf_predict`), refuse ``z`` when its normalized innovation squared
-    ``ν (P + r)⁻¹ ν`` exceeds ``gate`` (``None``), else fuse it (:func:`kf_update`). An innovation past ``maneuver``
-    (χ²(3), 0: off) is a maneuver the prediction's ``a_max`` did not allow for — a hand setting off: the prediction
-    is redone with ``a_max · NIS / 3`` (an adjustable process-noise level, Bar-Shalom, Li and Kirubarajan 2001
-    §11.2, for this one step), so the track catches up with the part instead of lagging behind it."""
-    pred_mean, pred_cov = kf_predict(mean, cov, t, a_max)
-    innovation = z - pred_mean[:3]
-    nis = float(innovation @ np.linalg.solve(pred_cov[:3, :3] + r, innovation))
-    if nis > gate:
-        return None
-    if 0.0 < maneuver < nis:
-        pred_mean, pred_cov = kf_predict(mean, cov, t, a_max * nis / 3.0)
-    return kf_update(pred_mean, pred_cov, z, r)
-
-
 def mirror_swapped(
     priors: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     measured: tuple[tuple[np.ndarray, np.ndarray] | None, tuple[np.ndarray, np.ndarray] | None],

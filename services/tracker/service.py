@@ -14,7 +14,7 @@ import numpy as np
 from cease_model.arm import ArmModel
 from cease_model.orientation import LimbTrack, limb_new, limb_predict, limb_update
 from cease_model.safe_region import SafeRegionGrid
-from cease_model.tracking import TrackState, beyond_reach, gated_update, kf_predict, new_track, sce_cpe, tracks_to_sces
+from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import unswapped
@@ -34,7 +34,6 @@ class TrackerParams:
     sigma_o: float = 0.2
     sigma_w: float = 0.5
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
-    maneuver: float = 7.81  # χ²(3) at 95 %: an innovation past it widens the prediction (a maneuver); 0: off
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
     # tentative again: a false detection must not move a lost track beside the arm)
     drop_after: float = 2.0  # s: a track unmeasured this long is dropped; the safe region covers what is unseen
@@ -173,11 +172,13 @@ class Tracker:
         return None if track is None or pid in self.tentative else self.forecast(track, t)
 
     def fused(self, state: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState | None:
-        """``state`` predicted to ``t`` and updated with ``z`` (:func:`~cease_model.tracking.gated_update`: a
-        maneuver past ``maneuver`` widens the prediction), or ``None`` when ``z`` lies outside ``gate``."""
-        dt, p = max(t - state.stamp, 0.0), self.p
-        fused = gated_update(state.mean, state.cov, dt, p.a_max, z, r, p.gate, p.maneuver)
-        return None if fused is None else TrackState(*fused, t, t)
+        """``state`` predicted to ``t`` and updated with ``z``, or ``None`` when ``z`` lies outside ``gate``
+        (Mahalanobis²) of the prediction."""
+        mean, cov = self.forecast(state, t)
+        innovation = z - mean[:3]
+        if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
+            return None
+        return TrackState(*kf_update(mean, cov, z, r), t, t)
 
     def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
         """A measurement outside a confirmed track's gate may agree with its restart candidate: once
