@@ -73,7 +73,8 @@ def test_client_and_emulator_over_a_pty():
         bus.write(1, "torque_enable", 1)
         bus.write(1, "goal_position", 3000)
         end = time.monotonic() + 3.0
-        while bus.read(1, "present_position") != 3000 and time.monotonic() < end:
+        # at rest there: a loaded machine's long emulator ticks may pass 3000 and come back (3001 was read once)
+        while (bus.read(1, "present_position"), bus.read(1, "moving")) != (3000, 0) and time.monotonic() < end:
             time.sleep(0.05)
         assert bus.read(1, "present_position") == 3000
         assert bus.sync_read(0x38, 2, [1, 2]) == {1: encode_value(3000, 2), 2: encode_value(1000, 2)}
