@@ -66,7 +66,6 @@ class CellUnderTest:
         )
         self.session = open_session(zenoh.Config.from_json5((folder / "client.json5").read_text()))
         self.events: list[tuple[int, str, str]] = []  # (arrival ns, stop|resume, reason)
-        self.mode = ""
         self.status: dict[str, dict] = {}  # the newest arm_status and planner status, for a timeout's message
         self._lock = threading.Lock()
         registry = default_registry()
@@ -80,7 +79,6 @@ class CellUnderTest:
                     self.events.append((time.time_ns(), body["state"], body["reason"]))
                 else:
                     self.status[topic] = body
-                    self.mode = self.status["arm_status"]["mode"] if topic == "arm_status" else self.mode
 
         keys = [f"cease/{self.cell}/arm_driver/main/{t}" for t in ("watchdog", "arm_status")]
         keys.append(f"cease/{self.cell}/arm_planner/main/status")
@@ -101,6 +99,11 @@ class CellUnderTest:
             f"failsafe: timed out waiting for {what}; mode {self.mode!r}, last events:\n{events}\nnewest status:\n"
             f"{status}\n" + "\n".join(tail)
         )
+
+    @property
+    def mode(self) -> str:
+        """The arm driver's newest mode ('' before its first status)."""
+        return self.status.get("arm_status", {}).get("mode", "")
 
     def moving(self) -> bool:
         """Following a trajectory and not stopped by the watchdog."""
