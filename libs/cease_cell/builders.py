@@ -17,7 +17,8 @@ from services.perception.detectors import DetectorContext
 from services.perception.service import Perception, PerceptionParams
 from services.scheduler.service import Scheduler, SchedulerParams
 from services.servo_driver.service import ServoDriver, ServoDriverParams
-from services.tracker.service import Tracker, TrackerParams
+from services.tracker.params import TrackerParams
+from services.tracker.service import Tracker
 
 from . import registry
 from .frames import frame_source
