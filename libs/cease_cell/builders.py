@@ -17,8 +17,7 @@ from services.perception.detectors import DetectorContext
 from services.perception.service import Perception, PerceptionParams
 from services.scheduler.service import Scheduler, SchedulerParams
 from services.servo_driver.service import ServoDriver, ServoDriverParams
-from services.tracker.params import TrackerParams
-from services.tracker.service import Tracker
+from services.tracker.service import Tracker, TrackerParams
 
 from . import registry
 from .frames import frame_source

@@ -104,11 +104,7 @@ class RigGeometry:
 
     def aim(self, points: np.ndarray) -> np.ndarray:
         """Vision states ``(..., 2)`` aiming the optical axis from the pivot at world ``points``, clipped to limits."""
-        return self.clip(self.toward(as_finite("aim.points", points)))
-
-    def toward(self, points: np.ndarray) -> np.ndarray:
-        """The vision states ``(..., 2)`` whose optical axis points from the pivot at ``points``, unclipped."""
-        d = np.asarray(points, dtype=float) - self.position
+        d = as_finite("aim.points", points) - self.position
         if not self.level:
             d = d @ self.mount  # into the rig base frame
             pan = np.arctan2(d[..., 1], d[..., 0])
@@ -116,7 +112,7 @@ class RigGeometry:
             pan = np.arctan2(d[..., 1], d[..., 0]) - self.yaw
         pan = (pan + np.pi) % (2 * np.pi) - np.pi
         tilt = np.arctan2(-d[..., 2], np.hypot(d[..., 0], d[..., 1]))
-        return np.stack([pan, tilt], axis=-1)
+        return self.clip(np.stack([pan, tilt], axis=-1))
 
     def to_camera(self, states: np.ndarray, points: np.ndarray) -> np.ndarray:
         """World points in the camera body frame: ``states (..., 2)`` with point sets ``(..., K, 3)`` → ``(..., K, 3)``.

@@ -191,22 +191,6 @@ def visible_free_depth(grid: SafeRegionGrid, state: np.ndarray, capsules: np.nda
     return np.where(in_view, np.minimum(far, hit), np.nan)
 
 
-def ball_in_safe_region(grid: SafeRegionGrid, depth: np.ndarray, centre: np.ndarray, radius: float) -> bool:
-    """Whether a ball lies wholly in space the safe region ``depth`` (``SR`` per cell, eq. safe_region) holds free of
-    people: the cells toward its centre and toward four points ``radius`` beside it across the line of sight all reach
-    beyond the centre's distance plus ``radius`` (so a ball at a cell's edge is tested in its neighbours too)."""
-    rel = as_finite("ball.centre", centre, (3,)) - grid.rig.position
-    dist = float(np.linalg.norm(rel))
-    if dist <= radius:
-        return False  # the pivot is in the ball
-    sight = rel / dist
-    side = np.cross(sight, [0.0, 0.0, 1.0])
-    side = unit(side if np.linalg.norm(side) > 1e-6 else np.cross(sight, [1.0, 0.0, 0.0]))
-    aside = np.stack([np.zeros(3), side, -side, np.cross(side, sight), -np.cross(side, sight)])
-    cells = grid.cell_of(grid.rig.toward(grid.rig.position + rel + radius * aside))
-    return bool(np.all(depth[cells] > dist + radius))
-
-
 @dataclass(frozen=True)
 class PotentialParams:
     """Potential-SCE parameters: approach speed, envelope radius, position σ, count cap, merging voxel (m)."""

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from cease_model.safe_region import SafeRegionGrid, SafeRegionUpdate, ball_in_safe_region, initial_safe_region, t_s
+from cease_model.safe_region import SafeRegionGrid, SafeRegionUpdate, initial_safe_region, t_s
 
 
 class SafeRegions:
@@ -19,7 +19,6 @@ class SafeRegions:
         }
         self.seen = {rig: np.full(grids[rig].size, np.nan) for rig in rigs}
         self.stamp = 0.0
-        self.started: float | None = None  # the first update's time: SR⁰ is an assumption until d_max / v_max after
 
     def seen_free(self, rig: str, cells: np.ndarray, free: np.ndarray) -> None:
         """A frame's visibility: ``free`` depth along each of ``cells`` (the deepest view since the update counts)."""
@@ -30,19 +29,11 @@ class SafeRegions:
 
     def evolve(self, now: float) -> None:
         """``T_s`` for every rig over the time since the last update, with the cells seen meanwhile."""
-        self.started = now if self.started is None else self.started
         dt, self.stamp = max(now - self.stamp, 1e-6), now
         for rig in self.depth:
             self.update[rig] = t_s(self.depth[rig], self.grids[rig], self.v_max, dt, self.seen[rig])
             self.depth[rig] = self.update[rig].depth
             self.seen[rig].fill(np.nan)
-
-    def holds(self, centre: np.ndarray, radius: float) -> bool:
-        """Whether some rig's safe region holds a ball of ``radius`` at ``centre`` free: no person can be there.
-        Never before every cell's depth comes from what a camera saw (``SR⁰ = d_max`` has shrunk away)."""
-        if self.started is None or self.stamp - self.started < self.d_max / self.v_max:
-            return False
-        return any(ball_in_safe_region(self.grids[rig], depth, centre, radius) for rig, depth in self.depth.items())
 
     def messages(self) -> dict[str, dict[str, Any]]:
         """The ``cease/safe_region/v1`` body of every rig."""

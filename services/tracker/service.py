@@ -7,6 +7,8 @@ observations come (and the safe regions, which evolve on their own timer)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from cease_model.arm import ArmModel
@@ -16,8 +18,39 @@ from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import unswapped
-from .params import TrackerParams
 from .safe_regions import SafeRegions
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    rigs: tuple[str, ...]
+    part_radius: dict[int, float]
+    rest_axis: dict[int, np.ndarray] = field(default_factory=dict)  # each part's axis at rest (orientation's zero)
+    a_max: float = 5.0
+    mirror: tuple[tuple[tuple[int, int], ...], ...] = ()  # per person: left/right pairs, hands first (swaps undone)
+    v_max: float = 2.0
+    d_max: float = 3.0
+    sigma_v0: float = 0.5
+    sigma_o: float = 0.2
+    sigma_w: float = 0.5
+    gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
+    regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
+    # tentative again: a false detection must not move a lost track beside the arm)
+    drop_after: float = 2.0  # s: a track unmeasured this long is dropped; the safe region covers what is unseen
+    reach: dict[int, tuple[int, float]] = field(default_factory=dict)  # part id → (its Body's id, reach m)
+    reach_fresh: float = 0.3  # s: a Body track measured this recently (and after the part) bounds the parts' reach
+    reseed_after: int = 3  # this many measurements of a part in a row outside its gate: the track is lost, restart
+    confirm_after: int = 3  # a part's first track is published once this many measurements agreed ...
+    confirm_within: float = 0.5  # ... within this long (s); else it starts over
+    alpha_max: float = 20.0  # rad/s²: how fast a limb's angular velocity may change (the ω filter's process noise)
+    r_p: float = 0.1
+    r_o: float = 0.5
+    margin: float = 0.05
+    observed_within: float = 0.1
+    max_position_var: float = 25.0
+    publish_hz: float = 10.0  # heartbeat: SCEs at least this often, and the safe regions
+    safe_region_hz: float = 15.0
+    coalesce_s: float = 0.010  # how long the other rigs' observations of a frame time are awaited
 
 
 class Tracker:
@@ -29,7 +62,6 @@ class Tracker:
         self.gated_run: dict[int, int] = {}  # per part: measurements in a row outside the gate
         self.reseeded = 0
         self.dropped = 0  # tracks forgotten after ``drop_after`` unmeasured
-        self.cleared = 0  # tracks forgotten where a safe region showed their part gone
         self.detached = 0  # measurements refused and tracks forgotten beyond their Body's reach
         self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
         self.candidates: dict[int, tuple[TrackState, int, float]] = {}  # restarts of confirmed tracks, unconfirmed
@@ -37,7 +69,6 @@ class Tracker:
             "gated": self.gated,
             "reseeded": self.reseeded,
             "dropped": self.dropped,
-            "cleared": self.cleared,
             "detached": self.detached,
             "tracks": len(self.tracks),
         }
@@ -206,20 +237,15 @@ class Tracker:
     def drop_lost(self, now: float) -> None:
         """Forget the tracks unmeasured for ``drop_after`` (their envelopes would have grown over the whole cell,
         stopping the arm under SSM for a part that left; the safe region's potential SCEs stand for the unseen,
-        paper §IV-C), those unmeasured for ``clear_after`` predicted where a safe region holds the space free (the
-        part is not where the track went) and those predicted beyond their Body's reach (coasted away from it)."""
+        paper §IV-C) and those predicted beyond their Body's reach (coasted away from the person)."""
         for pid, tr in list(self.tracks.items()):
-            age = now - tr.last_seen
-            lost = age > self.p.drop_after
-            x = None if lost else self.forecast(tr, now)[0][:3]
-            cleared = 0 < self.p.clear_after <= age and not lost and self.regions.holds(x, self.p.part_radius[pid])
-            bound = None if lost or cleared else self.reach_bound(pid, now, tr.last_seen)  # predicted when bounded
-            if lost or cleared or (bound is not None and beyond_reach(x, np.zeros((3, 3)), *bound)):
+            lost = now - tr.last_seen > self.p.drop_after
+            bound = None if lost else self.reach_bound(pid, now, tr.last_seen)  # predicted only when bounded
+            if lost or (bound is not None and beyond_reach(self.forecast(tr, now)[0][:3], np.zeros((3, 3)), *bound)):
                 for state in (self.tracks, self.tentative, self.candidates, self.gated_run):
                     state.pop(pid, None)
                 self.dropped += lost
-                self.cleared += cleared
-                self.detached += not (lost or cleared)
+                self.detached += not lost
 
     def predicted(self, now: float) -> tuple[list[int], list[TrackState]]:
         """Confirmed tracks predicted to ``now`` (the OUE growth while unobserved), position variance capped."""

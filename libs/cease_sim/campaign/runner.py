@@ -40,7 +40,7 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     from cease_model.planning import PlannerParams
     from cease_model.safe_region import PotentialParams
     from cease_model.ssm import SsmParams
-    from services.tracker.params import TrackerParams
+    from services.tracker.service import TrackerParams
 
     from ..cell import Cell
 
