@@ -112,6 +112,17 @@ def test_contact_episodes_split_moving_and_stopped():
     assert (c["contacts_moving"], c["contacts_stopped"]) == (1, 2)
     assert c["contact_s"] == pytest.approx(0.05) and c["contact_moving_s"] == pytest.approx(0.01)
     assert c["contact_stopped_s"] == pytest.approx(0.04) and c["first_contact_s"] == pytest.approx(0.01)
+    assert c["near_misses_moving"] == 1 and c["near_moving_s"] == pytest.approx(0.01)  # 0.1 m is not near
+
+
+def test_near_misses_are_runs_within_5_cm_and_include_contacts():
+    t = np.arange(8) * 0.01
+    clearance = np.array([0.2, 0.04, 0.03, 0.2, 0.04, -0.01, 0.02, 0.2])
+    moving = np.array([0, 1, 1, 0, 1, 0, 0, 0], bool)
+    c = contacts(t, clearance, moving, 0.01)
+    assert c["near_misses_moving"] == 2 and c["near_moving_s"] == pytest.approx(0.03)
+    assert c["contacts_moving"] == 0 and c["contacts_stopped"] == 1  # the touch came with the arm at rest
+    assert contacts(t, clearance, np.zeros(8, bool), 0.01)["near_misses_moving"] == 0
 
 
 def test_calibration_pairs_look_one_horizon_ahead():
@@ -167,3 +178,9 @@ def test_report_totals_and_worst_scenes(tmp_path):
     assert p["scenes_with_moving_contact"] == 1 and p["brier"] == pytest.approx(0.01)
     assert table[0]["stopped_s"] == 0.5
     assert report["worst"][0]["seed"] == 5 and "--seed 5 --policies cease --duration 4" in report["worst"][0]["replay"]
+    assert "near_misses_moving" not in p  # runs measured before near misses were: none made up
+    runs[2] |= {"near_misses_moving": 3, "near_moving_s": 0.2}
+    runs[3] |= {"near_misses_moving": 0, "near_moving_s": 0.0}
+    p = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)[0]["policies"]["cease"]
+    assert p["near_misses_moving"] == 3 and p["scenes_with_moving_near_miss"] == 1
+    assert p["near_moving_s_per_scene"] == pytest.approx(0.1) and p["near_misses_moving_per_scene_ci95"][0] > 0

@@ -44,6 +44,22 @@ def test_paired_differences_of_contacts_productivity_and_coverage():
     assert "worst family link_hold +0.100" in text({"fixed": c})
 
 
+def test_near_misses_are_paired_when_every_row_measured_them():
+    table = _table()
+    assert "near_misses_moving" not in paired(table, "cease", "fixed")
+    for r in table:
+        cease = r["policy"] == "cease"
+        r["near_misses_moving"] = (2 if r["seed"] == 0 else 0) if cease else int(r["seed"] in (2, 3, 4, 5))
+        r["near_moving_s"] = 0.1 * r["near_misses_moving"]
+    c = paired(table, "cease", "fixed")
+    assert c["near_misses_moving"] == [2, 4] and c["scenes_near_alone"] == [1, 4]
+    assert c["near_sign_test_p"] == pytest.approx(sign_test(1, 4))
+    assert c["near_moving_s_per_scene"]["diff"] == pytest.approx((0.2 - 0.4) / 6, abs=1e-4)
+    assert "near misses moving 2 vs 4" in text({"fixed": c})
+    table[0]["near_moving_s"] = ""  # a row read from an older runs.csv
+    assert "near_misses_moving" not in paired(table, "cease", "fixed")
+
+
 def test_comparisons_pair_only_scenes_both_ran_and_need_the_policy():
     table = _table()
     assert comparisons([r for r in table if r["policy"] == "fixed"]) == {}

@@ -4,6 +4,10 @@
   body capsule. It is *moving* when the arm moved (some joint faster than 0.01 rad/s) in any state of it, else
   *stopped* (a person touching an arm at rest). ``contact_moving_s`` / ``contact_stopped_s``: the time in contact
   with the arm moving / at rest (of all contacts).
+- **Near misses**: maximal runs with the clearance below ``NEAR_MISS_M`` (5 cm; contacts included), moving or
+  stopped alike; ``near_moving_s``: the time within 5 cm with the arm moving. SSM should never let the arm move
+  that close, so these count the same failures as contacts, short of touching — several times as often, which
+  lets fewer scenes tell two policies apart.
 - **Minimum separation**: the smallest clearance over the run (m, negative: overlap).
 - **Time stopped**: the time the arm rests beyond what the same scene's task rests with nobody in the cell
   (``rest_s − reference rest_s``, at least 0); ``held_s``: the time a protective stop holds it (the watchdog).
@@ -70,13 +74,18 @@ class ProgressMetric:
         }
 
 
-def contacts(t: np.ndarray, clearance: np.ndarray, moving: np.ndarray, dt: float) -> dict[str, Any]:
-    """Contact episodes of a clearance series at times ``t`` with the arm's motion flags (see the module
-    docstring), and when the first began."""
-    touching = clearance < 0
-    edges = np.diff(np.r_[0, touching.astype(int), 0])
+def episodes(within: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The maximal runs of ``within``: their first indices and whether the arm moved in any state of each."""
+    edges = np.diff(np.r_[0, within.astype(int), 0])
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    moved = np.array([moving[a:b].any() for a, b in zip(starts, ends, strict=True)], bool)
+    return starts, np.array([moving[a:b].any() for a, b in zip(starts, ends, strict=True)], bool)
+
+
+def contacts(t: np.ndarray, clearance: np.ndarray, moving: np.ndarray, dt: float) -> dict[str, Any]:
+    """Contact and near-miss episodes of a clearance series at times ``t`` with the arm's motion flags (see the
+    module docstring), and when the first contact began."""
+    touching, near = clearance < 0, clearance < NEAR_MISS_M
+    starts, moved = episodes(touching, moving)
     return {
         "contacts_moving": int(moved.sum()),
         "contacts_stopped": int((~moved).sum()),
@@ -84,6 +93,8 @@ def contacts(t: np.ndarray, clearance: np.ndarray, moving: np.ndarray, dt: float
         "contact_moving_s": round(float((touching & moving).sum() * dt), 3),
         "contact_stopped_s": round(float((touching & ~moving).sum() * dt), 3),
         "first_contact_s": round(float(t[starts[0]]), 2) if len(starts) else None,
+        "near_misses_moving": int(episodes(near, moving)[1].sum()),
+        "near_moving_s": round(float((near & moving).sum() * dt), 3),
     }
 
 

@@ -51,8 +51,8 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         return np.array([float(r[key]) for r in rows])
 
     moving_a, moving_b = col(pa, "contacts_moving"), col(pb, "contacts_moving")
-    contacts, touched_a, touched_b = moving_a - moving_b, moving_a > 0, moving_b > 0
-    only_a, only_b = int(np.sum(touched_a & ~touched_b)), int(np.sum(touched_b & ~touched_a))
+    contacts = moving_a - moving_b
+    only_a, only_b = alone(moving_a, moving_b)
     seg_a, seg_b, ref = col(pa, "segments"), col(pb, "segments"), col(pa, "reference_segments")
     coverage = col(pa, "coverage_avg") - col(pb, "coverage_avg")
     families: dict[str, Any] = {}
@@ -68,6 +68,28 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "productivity": _rounded(_ratio_gap(seg_a, seg_b, ref), bootstrap((seg_a, seg_b, ref), _ratio_gap)),
         "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
         "coverage_avg_by_family": families,
+        **near_misses(pa, pb),
+    }
+
+
+def alone(a: np.ndarray, b: np.ndarray) -> tuple[int, int]:
+    """The scenes where only ``a`` (then only ``b``) counted an event."""
+    return int(np.sum((a > 0) & (b == 0))), int(np.sum((b > 0) & (a == 0)))
+
+
+def near_misses(pa: list[Row], pb: list[Row]) -> dict[str, Any]:
+    """The near misses with the arm moving, paired like the contacts, and the time within 5 cm moving per scene
+    (none when some row was measured before near misses were, e.g. pooled with an older campaign)."""
+    if any(r.get("near_moving_s") in (None, "") for r in pa + pb):
+        return {}
+    near_a, near_b = (np.array([float(r["near_misses_moving"]) for r in rows]) for rows in (pa, pb))
+    gap = np.array([float(a["near_moving_s"]) - float(b["near_moving_s"]) for a, b in zip(pa, pb, strict=True)])
+    only_a, only_b = alone(near_a, near_b)
+    return {
+        "near_misses_moving": [int(near_a.sum()), int(near_b.sum())],
+        "scenes_near_alone": [only_a, only_b],
+        "near_sign_test_p": round(sign_test(only_a, only_b), 4),
+        "near_moving_s_per_scene": _rounded(gap.mean(), bootstrap((gap,), np.mean)),
     }
 
 
@@ -94,6 +116,12 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
             f"{c['scenes_touched_alone'][1]} (sign test p {c['sign_test_p']:.3f}); productivity "
             f"{f(c['productivity'])}; coverage {f(c['coverage_avg'])}, worst family {worst[0]} {f(worst[1])}"
         )
+        if "near_misses_moving" in c:
+            lines.append(
+                f"             near misses moving {c['near_misses_moving'][0]} vs {c['near_misses_moving'][1]}, scenes "
+                f"alone {c['scenes_near_alone'][0]} vs {c['scenes_near_alone'][1]} (sign test p "
+                f"{c['near_sign_test_p']:.3f}); s within 5 cm moving per scene {f(c['near_moving_s_per_scene'])}"
+            )
     return "\n".join(lines)
 
 
