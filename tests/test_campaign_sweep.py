@@ -7,10 +7,12 @@ from cease_sim.campaign.runner import cell_overrides
 from cease_sim.campaign.sweep import rank_key, score, training_scenes
 
 
-def _run(seed: int, moving: int, segments: int, cov: float) -> dict:
+def _run(seed: int, moving: int, segments: int, cov: float, near: int = 0) -> dict:
     return {
         "seed": seed,
         "contacts_moving": moving,
+        "near_misses_moving": moving + near,
+        "near_moving_s": 0.05 * (moving + near),
         "min_separation_m": 0.1 - moving,
         "segments": segments,
         "coverage": {"Avg": cov},
@@ -38,8 +40,10 @@ def test_score_and_ranking_follow_the_targets():
     touching = score([_run(0, 1, 10, 0.95), _run(1, 0, 10, 0.95)], refs)
     assert safe["productivity"] == 0.9 and safe["families"] == {"front_reach": 0.6, "side_reach": 0.7}
     assert touching["contacts_moving"] == 1 and touching["touched"] == 1
-    ranked = sorted([touching, safe_slow, safe, better], key=rank_key)
-    assert ranked == [better, safe, safe_slow, touching]
+    close = score([_run(0, 0, 9, 0.8, near=2), _run(1, 0, 9, 0.7)], refs)
+    assert close["near_misses_moving"] == 2 and close["near_moving_s"] == 0.1
+    ranked = sorted([touching, close, safe_slow, safe, better], key=rank_key)
+    assert ranked == [better, safe, safe_slow, close, touching]  # a near miss outranks productivity and coverage
 
 
 def test_overrides_reach_the_coos_parameters_and_the_cell():

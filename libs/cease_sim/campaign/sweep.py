@@ -1,8 +1,9 @@
 """Tuning on a training campaign (issue 15): CEASE on scenes ``seed … seed + n − 1`` (< 10000 only) for every
 setting of a parameter grid, scored with the campaign's metrics.
 
-Each setting is ranked by the targets in order: fewest contacts with the arm moving, then productivity ≥ 0.8 of
-the no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`).
+Each setting is ranked by the targets in order: fewest contacts with the arm moving, then fewest near misses with
+it moving (within 5 cm: the same failure short of touching, and more frequent), then productivity ≥ 0.8 of the
+no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`).
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ def training_scenes(seed: int, n: int) -> range:
 
 
 def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
-    """A setting's figures over its runs (one per scene): moving contacts, scenes touched, productivity (segments
-    over the references'), mean visible coverage and per family."""
+    """A setting's figures over its runs (one per scene): moving contacts, scenes touched, moving near misses and
+    their seconds, productivity (segments over the references'), mean visible coverage and per family."""
     ref = sum(refs[r["seed"]] for r in runs)
     fam: dict[str, list[float]] = {}
     for r in runs:
@@ -36,6 +37,8 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
     return {
         "contacts_moving": int(sum(r["contacts_moving"] for r in runs)),
         "touched": int(sum(r["contacts_moving"] > 0 for r in runs)),
+        "near_misses_moving": int(sum(r["near_misses_moving"] for r in runs)),
+        "near_moving_s": round(float(sum(r["near_moving_s"] for r in runs)), 3),
         "min_separation_m": round(float(min(r["min_separation_m"] for r in runs)), 4),
         "productivity": round(sum(r["segments"] for r in runs) / ref, 4) if ref else None,
         "coverage_avg": round(float(np.mean([r["coverage"]["Avg"] for r in runs])), 4),
@@ -44,9 +47,11 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
 
 
 def rank_key(s: dict[str, Any]) -> tuple:
-    """Sort key, best first: fewer moving contacts, productive enough, worst family, mean coverage."""
+    """Sort key, best first: fewer moving contacts, fewer moving near misses, productive enough, worst family, mean
+    coverage."""
     productive = s["productivity"] is not None and s["productivity"] >= MIN_PRODUCTIVITY
-    return (s["contacts_moving"], not productive, -min(s["families"].values()), -s["coverage_avg"])
+    near = s["near_misses_moving"]
+    return (s["contacts_moving"], near, not productive, -min(s["families"].values()), -s["coverage_avg"])
 
 
 def sweep_campaign(
@@ -70,6 +75,7 @@ def sweep_line(row: dict[str, Any]) -> str:
     fam = " ".join(f"{k} {v:.3f}" for k, v in row["families"].items())
     prod = "–" if row["productivity"] is None else f"{row['productivity']:.3f}"
     return (
-        f"{row['params']}: moving contacts {row['contacts_moving']} ({row['touched']} scenes), "
+        f"{row['params']}: moving contacts {row['contacts_moving']} ({row['touched']} scenes), near misses "
+        f"{row['near_misses_moving']} ({row['near_moving_s']:.2f} s), "
         f"productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
     )
