@@ -2,7 +2,7 @@
 setting of a parameter grid, scored with the campaign's metrics.
 
 Each setting is ranked by the targets in order: fewest contacts with the arm moving, then fewest near misses with
-it moving (within 5 cm: the same failure short of touching, and more frequent), then productivity ≥ 0.8 of the
+it moving (within 5 cm: the same failure, also where it stopped short of touching), then productivity ≥ 0.8 of the
 no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`).
 """
 
