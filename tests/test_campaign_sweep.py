@@ -42,8 +42,8 @@ def test_score_and_ranking_follow_the_targets():
     assert touching["contacts_moving"] == 1 and touching["touched"] == 1
     close = score([_run(0, 0, 9, 0.8, near=2), _run(1, 0, 9, 0.7)], refs)
     assert close["near_misses_moving"] == 2 and close["near_moving_s"] == 0.1
-    ranked = sorted([touching, close, safe_slow, safe, better], key=rank_key)
-    assert ranked == [better, safe, safe_slow, close, touching]  # a near miss outranks productivity and coverage
+    ranked = sorted([touching, safe_slow, safe, better], key=rank_key)
+    assert ranked == [better, safe, safe_slow, touching]
 
 
 def test_overrides_reach_the_coos_parameters_and_the_cell():

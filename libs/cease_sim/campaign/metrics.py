@@ -4,10 +4,9 @@
   body capsule. It is *moving* when the arm moved (some joint faster than 0.01 rad/s) in any state of it, else
   *stopped* (a person touching an arm at rest). ``contact_moving_s`` / ``contact_stopped_s``: the time in contact
   with the arm moving / at rest (of all contacts).
-- **Near misses**: maximal runs with the clearance below ``NEAR_MISS_M`` (5 cm; contacts included), moving or
-  stopped alike; ``near_moving_s``: the time within 5 cm with the arm moving. SSM should never let the arm move
-  that close: these are the same failures as contacts, including those that stopped short of touching (on
-  evaluation scenes 11200–11299 about as many as contacts: SSM stops the arm well before 5 cm or not in time).
+- **Near misses**: maximal runs with the clearance below ``NEAR_MISS_M`` (5 cm; contacts included) in which the
+  arm moved; ``near_moving_s``: the time within 5 cm with the arm moving. Not all failures: "moving" includes an
+  arm braking while a person comes at it, which SSM allows — the oracle, the most productive, has the most.
 - **Minimum separation**: the smallest clearance over the run (m, negative: overlap).
 - **Time stopped**: the time the arm rests beyond what the same scene's task rests with nobody in the cell
   (``rest_s − reference rest_s``, at least 0); ``held_s``: the time a protective stop holds it (the watchdog).

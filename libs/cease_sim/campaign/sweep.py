@@ -1,9 +1,9 @@
 """Tuning on a training campaign (issue 15): CEASE on scenes ``seed … seed + n − 1`` (< 10000 only) for every
 setting of a parameter grid, scored with the campaign's metrics.
 
-Each setting is ranked by the targets in order: fewest contacts with the arm moving, then fewest near misses with
-it moving (within 5 cm: the same failure, also where it stopped short of touching), then productivity ≥ 0.8 of the
-no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`).
+Each setting is ranked by the targets in order: fewest contacts with the arm moving, then productivity ≥ 0.8 of
+the no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`); the
+near misses are reported, not ranked (a productive arm brakes near people more often: the metrics module).
 """
 
 from __future__ import annotations
@@ -47,11 +47,9 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
 
 
 def rank_key(s: dict[str, Any]) -> tuple:
-    """Sort key, best first: fewer moving contacts, fewer moving near misses, productive enough, worst family, mean
-    coverage."""
+    """Sort key, best first: fewer moving contacts, productive enough, worst family, mean coverage."""
     productive = s["productivity"] is not None and s["productivity"] >= MIN_PRODUCTIVITY
-    near = s["near_misses_moving"]
-    return (s["contacts_moving"], near, not productive, -min(s["families"].values()), -s["coverage_avg"])
+    return (s["contacts_moving"], not productive, -min(s["families"].values()), -s["coverage_avg"])
 
 
 def sweep_campaign(
