@@ -182,5 +182,5 @@ def test_report_totals_and_worst_scenes(tmp_path):
     runs[2] |= {"near_misses_moving": 3, "near_moving_s": 0.2}
     runs[3] |= {"near_misses_moving": 0, "near_moving_s": 0.0}
     p = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)[0]["policies"]["cease"]
-    assert p["near_misses_moving"] == 3 and p["scenes_with_moving_near_miss"] == 1
+    assert p["near_misses_moving"] == 3 and p["scenes_with_near_misses_moving"] == 1
     assert p["near_moving_s_per_scene"] == pytest.approx(0.1) and p["near_misses_moving_per_scene_ci95"][0] > 0

@@ -52,8 +52,8 @@ def test_near_misses_are_paired_when_every_row_measured_them():
         r["near_misses_moving"] = (2 if r["seed"] == 0 else 0) if cease else int(r["seed"] in (2, 3, 4, 5))
         r["near_moving_s"] = 0.1 * r["near_misses_moving"]
     c = paired(table, "cease", "fixed")
-    assert c["near_misses_moving"] == [2, 4] and c["scenes_near_alone"] == [1, 4]
-    assert c["near_sign_test_p"] == pytest.approx(sign_test(1, 4))
+    assert c["near_misses_moving"] == [2, 4] and c["near_misses_moving_scenes_alone"] == [1, 4]
+    assert c["near_misses_moving_sign_test_p"] == pytest.approx(sign_test(1, 4))
     assert c["near_moving_s_per_scene"]["diff"] == pytest.approx((0.2 - 0.4) / 6, abs=1e-4)
     assert "near misses moving 2 vs 4" in text({"fixed": c})
     table[0]["near_moving_s"] = ""  # a row read from an older runs.csv

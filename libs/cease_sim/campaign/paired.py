@@ -17,6 +17,10 @@ from scipy import stats
 from .stats import bootstrap
 
 Row = dict[str, Any]
+EVENT_LABELS = (
+    ("near_misses_moving", "near_moving_s", "near misses moving"),
+    ("ssm_violations", "ssm_violation_s", "SSM violations (truth)"),
+)
 
 
 def sign_test(only_a: int, only_b: int) -> float:
@@ -68,7 +72,8 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "productivity": _rounded(_ratio_gap(seg_a, seg_b, ref), bootstrap((seg_a, seg_b, ref), _ratio_gap)),
         "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
         "coverage_avg_by_family": families,
-        **near_misses(pa, pb),
+        **events(pa, pb, "near_misses_moving", "near_moving_s"),
+        **events(pa, pb, "ssm_violations", "ssm_violation_s"),
     }
 
 
@@ -77,19 +82,19 @@ def alone(a: np.ndarray, b: np.ndarray) -> tuple[int, int]:
     return int(np.sum((a > 0) & (b == 0))), int(np.sum((b > 0) & (a == 0)))
 
 
-def near_misses(pa: list[Row], pb: list[Row]) -> dict[str, Any]:
-    """The near misses with the arm moving, paired like the contacts, and the time within 5 cm moving per scene
-    (none when some row was measured before near misses were, e.g. pooled with an older campaign)."""
-    if any(r.get("near_moving_s") in (None, "") for r in pa + pb):
+def events(pa: list[Row], pb: list[Row], count: str, seconds: str) -> dict[str, Any]:
+    """Events counted per run (near misses, SSM violations) paired like the contacts, and their seconds per scene
+    (none when some row was measured before they were, e.g. pooled with an older campaign)."""
+    if any(r.get(seconds) in (None, "") for r in pa + pb):
         return {}
-    near_a, near_b = (np.array([float(r["near_misses_moving"]) for r in rows]) for rows in (pa, pb))
-    gap = np.array([float(a["near_moving_s"]) - float(b["near_moving_s"]) for a, b in zip(pa, pb, strict=True)])
-    only_a, only_b = alone(near_a, near_b)
+    n_a, n_b = (np.array([float(r[count]) for r in rows]) for rows in (pa, pb))
+    gap = np.array([float(a[seconds]) - float(b[seconds]) for a, b in zip(pa, pb, strict=True)])
+    only_a, only_b = alone(n_a, n_b)
     return {
-        "near_misses_moving": [int(near_a.sum()), int(near_b.sum())],
-        "scenes_near_alone": [only_a, only_b],
-        "near_sign_test_p": round(sign_test(only_a, only_b), 4),
-        "near_moving_s_per_scene": _rounded(gap.mean(), bootstrap((gap,), np.mean)),
+        count: [int(n_a.sum()), int(n_b.sum())],
+        f"{count}_scenes_alone": [only_a, only_b],
+        f"{count}_sign_test_p": round(sign_test(only_a, only_b), 4),
+        f"{seconds}_per_scene": _rounded(gap.mean(), bootstrap((gap,), np.mean)),
     }
 
 
@@ -116,12 +121,13 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
             f"{c['scenes_touched_alone'][1]} (sign test p {c['sign_test_p']:.3f}); productivity "
             f"{f(c['productivity'])}; coverage {f(c['coverage_avg'])}, worst family {worst[0]} {f(worst[1])}"
         )
-        if "near_misses_moving" in c:
-            lines.append(
-                f"             near misses moving {c['near_misses_moving'][0]} vs {c['near_misses_moving'][1]}, scenes "
-                f"alone {c['scenes_near_alone'][0]} vs {c['scenes_near_alone'][1]} (sign test p "
-                f"{c['near_sign_test_p']:.3f}); s within 5 cm moving per scene {f(c['near_moving_s_per_scene'])}"
-            )
+        for count, seconds, label in EVENT_LABELS:
+            if count in c:
+                lines.append(
+                    f"             {label} {c[count][0]} vs {c[count][1]}, scenes alone {c[f'{count}_scenes_alone'][0]}"
+                    f" vs {c[f'{count}_scenes_alone'][1]} (sign test p {c[f'{count}_sign_test_p']:.3f}); s per scene "
+                    f"{f(c[f'{seconds}_per_scene'])}"
+                )
     return "\n".join(lines)
 
 

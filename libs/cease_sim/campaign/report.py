@@ -18,7 +18,7 @@ ROW_FIELDS = [
     *("seed", "family", "task", "policy", "contacts_moving", "contact_moving_s", "contacts_stopped"),
     *("contact_stopped_s", "first_contact_s", "min_separation_m", "stopped_s", "held_s", "segments"),
     *("reference_segments", "productivity", "coverage_avg", "replans", "stops", "near_misses_moving"),
-    *("near_moving_s", "wall_s"),
+    *("near_moving_s", "ssm_violations", "ssm_violation_s", "wall_s"),
 ]
 
 
@@ -67,7 +67,7 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "contacts_moving_per_scene_ci95": _ci(poisson_rate(moving, n)),
         "scenes_with_moving_contact": int(touched),
         "scenes_with_moving_contact_ci95": _ci(wilson(touched, n)),
-        **near_miss_summary(table),
+        **{k: v for count, seconds in EVENTS for k, v in event_summary(table, count, seconds).items()},
         "min_separation_m": [round(float(v), 4) for v in sep],
         "separation_quantiles_m": {f"p{q}": round(float(np.percentile(sep, q)), 4) for q in (5, 25, 50)},
         "separation_p5_ci95": _ci(bootstrap((sep,), lambda s: float(np.percentile(s, 5)))),
@@ -89,20 +89,23 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
     }
 
 
-def near_miss_summary(table: list[dict[str, Any]]) -> dict[str, Any]:
-    """Near misses with the arm moving (per scene, exact Poisson interval) and the time within 5 cm moving (per
-    scene, bootstrap interval); none for rows measured before near misses were."""
-    if not table or any("near_moving_s" not in r for r in table):
+EVENTS = (("near_misses_moving", "near_moving_s"), ("ssm_violations", "ssm_violation_s"))  # (count, seconds)
+
+
+def event_summary(table: list[dict[str, Any]], count: str, seconds: str) -> dict[str, Any]:
+    """Events counted per run (near misses, SSM violations): per scene with an exact Poisson interval, the scenes
+    with one, and their seconds per scene with a bootstrap interval; none for rows measured before they were."""
+    if not table or any(seconds not in r for r in table):
         return {}
-    near = int(sum(r["near_misses_moving"] for r in table))
-    near_s = np.array([r["near_moving_s"] for r in table], float)
+    n = int(sum(r[count] for r in table))
+    secs = np.array([r[seconds] for r in table], float)
     return {
-        "near_misses_moving": near,
-        "near_misses_moving_per_scene": round(near / len(table), 4),
-        "near_misses_moving_per_scene_ci95": _ci(poisson_rate(near, len(table))),
-        "scenes_with_moving_near_miss": int(sum(r["near_misses_moving"] > 0 for r in table)),
-        "near_moving_s_per_scene": round(float(near_s.mean()), 4),
-        "near_moving_s_per_scene_ci95": _ci(bootstrap((near_s,), np.mean)),
+        count: n,
+        f"{count}_per_scene": round(n / len(table), 4),
+        f"{count}_per_scene_ci95": _ci(poisson_rate(n, len(table))),
+        f"scenes_with_{count}": int(sum(r[count] > 0 for r in table)),
+        f"{seconds}_per_scene": round(float(secs.mean()), 4),
+        f"{seconds}_per_scene_ci95": _ci(bootstrap((secs,), np.mean)),
     }
 
 
@@ -182,14 +185,16 @@ def text_table(report: dict[str, Any]) -> str:
             f"{num(q['p50'], '6.3f')} {num(p['productivity'], '6.3f')} {ci(p['productivity_ci95'], 3):>15s} "
             f"{num(p['coverage_avg'], '6.3f')} {ci(p['coverage_avg_ci95'], 3):>15s}"
         )
+    labels = {"near_misses_moving": "near misses (< 5 cm) moving", "ssm_violations": "SSM violations (truth)"}
     for name, p in report["policies"].items():
-        if "near_misses_moving" in p:
-            lines.append(
-                f"{name:7s} near misses (< 5 cm) moving {p['near_misses_moving_per_scene']:.2f} / scene "
-                f"{ci(p['near_misses_moving_per_scene_ci95'])}, {p['scenes_with_moving_near_miss']} scenes; "
-                f"{p['near_moving_s_per_scene']:.3f} s / scene within 5 cm moving "
-                f"{ci(p['near_moving_s_per_scene_ci95'], 3)}"
-            )
+        for count, seconds in EVENTS:
+            if count in p:
+                lines.append(
+                    f"{name:7s} {labels[count]} {p[f'{count}_per_scene']:.2f} / scene "
+                    f"{ci(p[f'{count}_per_scene_ci95'])}, {p[f'scenes_with_{count}']} scenes; "
+                    f"{p[f'{seconds}_per_scene']:.3f} s / scene "
+                    f"{ci(p[f'{seconds}_per_scene_ci95'], 3)}"
+                )
     if report.get("paired"):
         lines.append(paired_text(report["paired"]))
     return "\n".join(lines)

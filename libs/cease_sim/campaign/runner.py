@@ -92,6 +92,7 @@ def run_job(job: Job) -> dict[str, Any]:
     from ..coverage import CoverageMetric, run_lockstep
     from ..human import PARTS
     from .metrics import ProgressMetric, run_summary
+    from .ssm_truth import for_cell
 
     reference = job.policy == REFERENCE
     scenario, cell = job_cell(job)
@@ -100,10 +101,14 @@ def run_job(job: Job) -> dict[str, Any]:
         n_parts = len(scenario.people) * len(PARTS)
         observers["contact"] = lambda node: ContactMetric(node, scenario, cell.arm)
         observers["coverage"] = lambda node: CoverageMetric(node, n_parts, cell.min_pixels)
+        observers["ssm_truth"] = lambda node: for_cell(node, scenario, cell)
     start = time.perf_counter()
     run = run_lockstep(cell, job.duration, observers)
     o = run.observers
-    summary = o["progress"].summary() if reference else run_summary(o["contact"], o["coverage"], o["progress"])
+    if reference:
+        summary = o["progress"].summary()
+    else:
+        summary = {**run_summary(o["contact"], o["coverage"], o["progress"]), **o["ssm_truth"].summary()}
     return {"seed": job.seed, "policy": job.policy, **summary, "wall_s": round(time.perf_counter() - start, 2)}
 
 

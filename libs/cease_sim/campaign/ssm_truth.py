@@ -1,0 +1,96 @@
+"""Speed and separation monitoring judged against the truth: at every 100 Hz joint state, ISO/TS 15066 eq. 1 in its
+directed form (:mod:`cease_model.ssm`) from the people's true parts — centres and velocities from the scenario, no
+uncertainty — and the arm's true motion. The arm *violates* the protective separation when it moves toward some
+part faster than eq. 1 allows there (the truth's speed scale below 1), whether or not a contact follows: the
+standard's own failure, and the one perception errors cause. An arm braking as fast as its joints allow still counts
+(the oracle, with exact tracks, shows how much of it the loop's reaction times leave)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cease_model.arm import ArmModel
+from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_envelopes
+from cease_runtime.bus import Message, Node, QoS
+
+from ..scenario import Scenario, part_centres
+from .metrics import episodes
+
+DT = 0.01  # s: the central difference of the true centres that is each part's velocity (the oracle's)
+TOLERANCE = 0.05  # a scale this far below 1 counts: the truth's scale is exact, the arm's speed is rounded by steps
+
+
+@dataclass
+class SsmTruthMetric:
+    """Per joint state with the arm moving: the truth's directed speed scale; :meth:`summary` the violations."""
+
+    node: Node
+    scenario: Scenario
+    arm: ArmModel
+    ssm: SsmParams
+    acceleration: np.ndarray  # the joints' acceleration limits (the driver's brake: T_s from the present speed)
+    radius: dict[int, float]  # per part id
+    limbs: tuple[tuple[int, int], ...]
+    extents: dict[int, tuple[float, float, float]]
+    violated: list[bool] = field(default_factory=list)  # per joint state
+    t: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.node.subscribe(
+            "arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND
+        )
+        self.ids = np.array(sorted(self.radius), int)
+
+    def scale(self, t: float, q: np.ndarray, qd: np.ndarray) -> float:
+        """The truth's directed speed scale for the arm at ``q`` moving at ``qd`` (1: nothing limits it)."""
+        n = int(self.ids.max(initial=0))
+        x = part_centres(self.scenario, t, n)
+        v = (part_centres(self.scenario, t + DT, n) - part_centres(self.scenario, t - DT, n)) / (2 * DT)
+        present = np.isfinite(x[self.ids - 1]).all(axis=1)
+        ids = self.ids[present]
+        if not len(ids):
+            return 1.0
+        zero = np.zeros(len(ids))
+        radius = np.array([self.radius[int(i)] for i in ids])
+        seg, vel, (r, sx, sv) = limb_envelopes(
+            ids, x[ids - 1], v[ids - 1], (radius, zero, zero), self.limbs, self.extents
+        )
+        caps, ahead = self.arm.capsules_at(q), self.arm.capsules_at(q + qd * DT)
+        d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, DT)
+        t_s = self.ssm.onset + float(np.max(np.abs(qd) / self.acceleration))
+        return directed_scale(d - r, v_h, v_r, sx, sv, t_s, self.ssm)
+
+    def on_joint_state(self, msg: Message) -> None:
+        qd = np.asarray(msg.body["qd"], float)
+        t = msg.stamp_ns * 1e-9
+        self.t.append(t)
+        moving = bool(np.abs(qd).max() > 0.01)
+        self.violated.append(moving and self.scale(t, np.asarray(msg.body["q"], float), qd) < 1.0 - TOLERANCE)
+
+    def summary(self) -> dict[str, float | int]:
+        """``ssm_violations``: maximal runs of violating joint states; ``ssm_violation_s``: their time."""
+        v = np.array(self.violated, bool)
+        dt = (self.t[-1] - self.t[0]) / (len(self.t) - 1) if len(self.t) > 1 else 0.0
+        return {"ssm_violations": len(episodes(v, v)[0]), "ssm_violation_s": round(float(v.sum() * dt), 3)}
+
+
+def for_cell(node: Node, scenario: Scenario, cell: Any) -> SsmTruthMetric:
+    """The metric for a campaign's :class:`~cease_sim.cell.Cell`: its SSM (the campaign's when it runs without),
+    joint limits, parts and limbs."""
+    from cease_cell.description import CAMPAIGN_SSM
+    from cease_model.parts import limb_links, part_extents
+
+    d = cell.description
+    return SsmTruthMetric(
+        node,
+        scenario,
+        cell.arm,
+        cell.ssm or CAMPAIGN_SSM,
+        np.asarray(d.arm.limits.acceleration, float),
+        d.part_table("radius"),
+        limb_links(d.parts, d.people),
+        part_extents(d.parts, d.people),
+    )
