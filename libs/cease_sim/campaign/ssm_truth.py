@@ -1,9 +1,9 @@
 """Speed and separation monitoring judged against the truth: at every 100 Hz joint state, ISO/TS 15066 eq. 1 in its
-directed form (:mod:`cease_model.ssm`) from the people's true parts — centres and velocities from the scenario, no
-uncertainty — and the arm's true motion. The arm *violates* the protective separation when it moves toward some
-part faster than eq. 1 allows there (the truth's speed scale below 1), whether or not a contact follows: the
-standard's own failure, and the one perception errors cause. An arm braking as fast as its joints allow still counts
-(the oracle, with exact tracks, shows how much of it the loop's reaction times leave)."""
+directed form (:mod:`cease_model.ssm`) from the people's true parts — centres from the scenario, velocities from
+their change since the previous joint state, no uncertainty — and the arm's true motion. The arm *violates* the
+protective separation when it moves toward some part faster than eq. 1 allows there (the truth's speed scale below
+1), whether or not a contact follows: the standard's own failure, and the one perception errors cause. An arm braking
+as fast as its joints allow still counts (the oracle, with exact tracks, shows how much the loop's reaction leaves)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from cease_runtime.bus import Message, Node, QoS
 from ..scenario import Scenario, part_centres
 from .metrics import episodes
 
-DT = 0.01  # s: the central difference of the true centres that is each part's velocity (the oracle's)
+DT = 0.01  # s: the arm's motion over the next control period (its speed toward each part)
 TOLERANCE = 0.05  # a scale this far below 1 counts: the truth's scale is exact, the arm's speed is rounded by steps
 
 
@@ -43,32 +43,33 @@ class SsmTruthMetric:
             "arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND
         )
         self.ids = np.array(sorted(self.radius), int)
+        self.last: tuple[float, np.ndarray] | None = None  # the previous joint state's time and true centres
 
-    def scale(self, t: float, q: np.ndarray, qd: np.ndarray) -> float:
-        """The truth's directed speed scale for the arm at ``q`` moving at ``qd`` (1: nothing limits it)."""
-        n = int(self.ids.max(initial=0))
-        x = part_centres(self.scenario, t, n)
-        v = (part_centres(self.scenario, t + DT, n) - part_centres(self.scenario, t - DT, n)) / (2 * DT)
-        present = np.isfinite(x[self.ids - 1]).all(axis=1)
+    def scale(self, x: np.ndarray, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> float:
+        """The truth's directed speed scale for the arm at ``q`` moving at ``qd``, the parts' true centres ``x`` and
+        velocities ``v`` by id − 1 (NaN: absent); 1 where nothing limits it."""
+        present = np.isfinite(x[self.ids - 1]).all(axis=1) & np.isfinite(v[self.ids - 1]).all(axis=1)
         ids = self.ids[present]
         if not len(ids):
             return 1.0
         zero = np.zeros(len(ids))
         radius = np.array([self.radius[int(i)] for i in ids])
-        seg, vel, (r, sx, sv) = limb_envelopes(
-            ids, x[ids - 1], v[ids - 1], (radius, zero, zero), self.limbs, self.extents
-        )
+        fields = (radius, zero, zero)  # radius, σ_x, σ_v: the truth is certain
+        seg, vel, (r, sx, sv) = limb_envelopes(ids, x[ids - 1], v[ids - 1], fields, self.limbs, self.extents)
         caps, ahead = self.arm.capsules_at(q), self.arm.capsules_at(q + qd * DT)
         d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, DT)
         t_s = self.ssm.onset + float(np.max(np.abs(qd) / self.acceleration))
         return directed_scale(d - r, v_h, v_r, sx, sv, t_s, self.ssm)
 
     def on_joint_state(self, msg: Message) -> None:
-        qd = np.asarray(msg.body["qd"], float)
-        t = msg.stamp_ns * 1e-9
+        """The parts' true centres now, their velocities since the previous joint state; judged when moving."""
+        qd, t = np.asarray(msg.body["qd"], float), msg.stamp_ns * 1e-9
+        x = part_centres(self.scenario, t, int(self.ids.max(initial=0)))
+        v = (x - self.last[1]) / max(t - self.last[0], 1e-6) if self.last is not None else np.full_like(x, np.nan)
+        self.last = (t, x)
         self.t.append(t)
         moving = bool(np.abs(qd).max() > 0.01)
-        self.violated.append(moving and self.scale(t, np.asarray(msg.body["q"], float), qd) < 1.0 - TOLERANCE)
+        self.violated.append(moving and self.scale(x, v, np.asarray(msg.body["q"], float), qd) < 1.0 - TOLERANCE)
 
     def summary(self) -> dict[str, float | int]:
         """``ssm_violations``: maximal runs of violating joint states; ``ssm_violation_s``: their time."""
