@@ -1,13 +1,14 @@
 """Speed and separation monitoring judged against the truth: at every 100 Hz joint state, ISO/TS 15066 eq. 1 in its
 directed form (:mod:`cease_model.ssm`) from the people's true parts — centres from the scenario, velocities from
-their change since the previous joint state, no uncertainty — and the arm's true motion. The arm *violates* the
-protective separation when it moves toward some part faster than eq. 1 allows there (the truth's speed scale below
-1), whether or not a contact follows: the standard's own failure, and the one perception errors cause. An arm braking
-as fast as its joints allow still counts (the oracle, with exact tracks, shows how much the loop's reaction leaves)."""
+their change since the previous joint state, no uncertainty — and the arm's true motion, with no reaction time
+(``t_r`` 0: the brake's onset only). The arm *violates* the protective separation when it moves toward some part
+faster than that allows (the truth's speed scale below 1): a part speeding up toward it as eq. 1 assumes could
+reach it before it stops, even braking at once — whether or not a contact follows. An arm that works nearer people
+violates it more often for the same perception (the oracle, the most productive, has more than the cameras)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -79,8 +80,8 @@ class SsmTruthMetric:
 
 
 def for_cell(node: Node, scenario: Scenario, cell: Any) -> SsmTruthMetric:
-    """The metric for a campaign's :class:`~cease_sim.cell.Cell`: its SSM (the campaign's when it runs without),
-    joint limits, parts and limbs."""
+    """The metric for a campaign's :class:`~cease_sim.cell.Cell`: its SSM (the campaign's when it runs without)
+    with no reaction time, joint limits, parts and limbs."""
     from cease_cell.description import CAMPAIGN_SSM
     from cease_model.parts import limb_links, part_extents
 
@@ -89,7 +90,7 @@ def for_cell(node: Node, scenario: Scenario, cell: Any) -> SsmTruthMetric:
         node,
         scenario,
         cell.arm,
-        cell.ssm or CAMPAIGN_SSM,
+        replace(cell.ssm or CAMPAIGN_SSM, t_r=0.0),
         np.asarray(d.arm.limits.acceleration, float),
         d.part_table("radius"),
         limb_links(d.parts, d.people),
