@@ -55,7 +55,7 @@ def test_near_misses_are_paired_when_every_row_measured_them():
     assert c["near_misses_moving"] == [2, 4] and c["near_misses_moving_scenes_alone"] == [1, 4]
     assert c["near_misses_moving_sign_test_p"] == pytest.approx(sign_test(1, 4))
     assert c["near_moving_s_per_scene"]["diff"] == pytest.approx((0.2 - 0.4) / 6, abs=1e-4)
-    assert "near misses moving 2 vs 4" in text({"fixed": c})
+    assert "near misses (< 5 cm) moving 2 vs 4" in text({"fixed": c})
     table[0]["near_moving_s"] = ""  # a row read from an older runs.csv
     assert "near_misses_moving" not in paired(table, "cease", "fixed")
 

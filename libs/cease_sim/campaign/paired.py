@@ -17,8 +17,8 @@ from scipy import stats
 from .stats import bootstrap
 
 Row = dict[str, Any]
-EVENT_LABELS = (
-    ("near_misses_moving", "near_moving_s", "near misses moving"),
+EVENT_LABELS = (  # events counted per run: (count, seconds, label)
+    ("near_misses_moving", "near_moving_s", "near misses (< 5 cm) moving"),
     ("ssm_violations", "ssm_violation_s", "SSM violations (truth)"),
 )
 
@@ -72,8 +72,7 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "productivity": _rounded(_ratio_gap(seg_a, seg_b, ref), bootstrap((seg_a, seg_b, ref), _ratio_gap)),
         "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
         "coverage_avg_by_family": families,
-        **events(pa, pb, "near_misses_moving", "near_moving_s"),
-        **events(pa, pb, "ssm_violations", "ssm_violation_s"),
+        **{k: v for count, seconds, _ in EVENT_LABELS for k, v in events(pa, pb, count, seconds).items()},
     }
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .paired import comparisons
+from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
 
@@ -67,7 +67,7 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "contacts_moving_per_scene_ci95": _ci(poisson_rate(moving, n)),
         "scenes_with_moving_contact": int(touched),
         "scenes_with_moving_contact_ci95": _ci(wilson(touched, n)),
-        **{k: v for count, seconds in EVENTS for k, v in event_summary(table, count, seconds).items()},
+        **{k: v for count, seconds, _ in EVENT_LABELS for k, v in event_summary(table, count, seconds).items()},
         "min_separation_m": [round(float(v), 4) for v in sep],
         "separation_quantiles_m": {f"p{q}": round(float(np.percentile(sep, q)), 4) for q in (5, 25, 50)},
         "separation_p5_ci95": _ci(bootstrap((sep,), lambda s: float(np.percentile(s, 5)))),
@@ -87,9 +87,6 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,
         "wall_s_per_scene": round(float(np.mean([r["wall_s"] for r in runs])), 1),
     }
-
-
-EVENTS = (("near_misses_moving", "near_moving_s"), ("ssm_violations", "ssm_violation_s"))  # (count, seconds)
 
 
 def event_summary(table: list[dict[str, Any]], count: str, seconds: str) -> dict[str, Any]:
@@ -185,12 +182,11 @@ def text_table(report: dict[str, Any]) -> str:
             f"{num(q['p50'], '6.3f')} {num(p['productivity'], '6.3f')} {ci(p['productivity_ci95'], 3):>15s} "
             f"{num(p['coverage_avg'], '6.3f')} {ci(p['coverage_avg_ci95'], 3):>15s}"
         )
-    labels = {"near_misses_moving": "near misses (< 5 cm) moving", "ssm_violations": "SSM violations (truth)"}
     for name, p in report["policies"].items():
-        for count, seconds in EVENTS:
+        for count, seconds, label in EVENT_LABELS:
             if count in p:
                 lines.append(
-                    f"{name:7s} {labels[count]} {p[f'{count}_per_scene']:.2f} / scene "
+                    f"{name:7s} {label} {p[f'{count}_per_scene']:.2f} / scene "
                     f"{ci(p[f'{count}_per_scene_ci95'])}, {p[f'scenes_with_{count}']} scenes; "
                     f"{p[f'{seconds}_per_scene']:.3f} s / scene "
                     f"{ci(p[f'{seconds}_per_scene_ci95'], 3)}"
