@@ -45,13 +45,23 @@ class Scenario:
     people: tuple[Person, ...]
     source: str
     table: dict[str, Any] = field(default_factory=dict, repr=False)  # the file's table (a cell description's defaults)
+    _last: list = field(default_factory=lambda: [None], init=False, repr=False, compare=False)  # shapes' newest t
 
     def shapes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """All people's capsules ``(N, 7)`` and labels at time ``t``."""
+        """All people's capsules ``(N, 7)`` and labels at time ``t`` (read-only: the newest time's are kept for the
+        next caller at that time — the metrics of one joint state ask for the same)."""
+        last = self._last[0]
+        if last is not None and last[0] == t:
+            return last[1]
         if not self.people:
-            return np.zeros((0, 7)), np.zeros(0, np.int64)
-        parts = [p.shapes(t, i) for i, p in enumerate(self.people)]
-        return np.concatenate([c for c, _ in parts]), np.concatenate([lab for _, lab in parts])
+            out = np.zeros((0, 7)), np.zeros(0, np.int64)
+        else:
+            parts = [p.shapes(t, i) for i, p in enumerate(self.people)]
+            out = np.concatenate([c for c, _ in parts]), np.concatenate([lab for _, lab in parts])
+        for a in out:
+            a.flags.writeable = False
+        self._last[0] = (t, out)
+        return out
 
 
 def load_scenario(name_or_path: str) -> Scenario:
