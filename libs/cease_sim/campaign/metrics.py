@@ -30,6 +30,7 @@ from cease_runtime.bus import Message, Node, QoS
 from services.arm_driver.service import ArmDriverParams
 
 NEAR_MISS_M = 0.05
+MOVING_RAD_S = 0.01  # the arm moves while some joint turns faster than this
 HORIZON_S = ArmDriverParams().horizon  # the arm_plan the tracker scores the CPE on
 
 
@@ -56,14 +57,14 @@ class ProgressMetric:
     def on_joint_state(self, msg: Message) -> None:
         self.t.append(msg.stamp_ns * 1e-9)
         self.states += 1
-        self.resting += bool(np.abs(msg.body["qd"]).max() <= 0.01)
+        self.resting += bool(np.abs(msg.body["qd"]).max() <= MOVING_RAD_S)
 
     def on_status(self, msg: Message) -> None:
         self.status.append((msg.stamp_ns * 1e-9, bool(msg.body["stopped_by"])))
 
     @property
     def dt(self) -> float:
-        return (self.t[-1] - self.t[0]) / (len(self.t) - 1) if len(self.t) > 1 else 0.0
+        return mean_step(self.t)
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -71,6 +72,11 @@ class ProgressMetric:
             "rest_s": round(self.resting * self.dt, 3),
             "held_s": round(sum(b[0] - a[0] for a, b in pairwise(self.status) if a[1]), 3),
         }
+
+
+def mean_step(t: list[float]) -> float:
+    """The mean interval of the times ``t`` (the joint states' period; 0 for fewer than two)."""
+    return (t[-1] - t[0]) / (len(t) - 1) if len(t) > 1 else 0.0
 
 
 def episodes(within: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

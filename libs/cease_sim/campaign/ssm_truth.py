@@ -18,7 +18,7 @@ from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_env
 from cease_runtime.bus import Message, Node, QoS
 
 from ..scenario import Scenario, part_centres
-from .metrics import episodes
+from .metrics import MOVING_RAD_S, episodes, mean_step
 
 DT = 0.01  # s: the arm's motion over the next control period (its speed toward each part)
 TOLERANCE = 0.05  # a scale this far below 1 counts: the truth's scale is exact, the arm's speed is rounded by steps
@@ -44,6 +44,8 @@ class SsmTruthMetric:
             "arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND
         )
         self.ids = np.array(sorted(self.radius), int)
+        self.radii = np.array([self.radius[int(i)] for i in self.ids])  # aligned with ids
+        self.n_parts = int(self.ids.max(initial=0))
         self.last: tuple[float, np.ndarray] | None = None  # the previous joint state's time and true centres
 
     def scale(self, x: np.ndarray, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> float:
@@ -54,8 +56,7 @@ class SsmTruthMetric:
         if not len(ids):
             return 1.0
         zero = np.zeros(len(ids))
-        radius = np.array([self.radius[int(i)] for i in ids])
-        fields = (radius, zero, zero)  # radius, σ_x, σ_v: the truth is certain
+        fields = (self.radii[present], zero, zero)  # radius, σ_x, σ_v: the truth is certain
         seg, vel, (r, sx, sv) = limb_envelopes(ids, x[ids - 1], v[ids - 1], fields, self.limbs, self.extents)
         caps, ahead = self.arm.capsules_at(q), self.arm.capsules_at(q + qd * DT)
         d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, DT)
@@ -65,18 +66,18 @@ class SsmTruthMetric:
     def on_joint_state(self, msg: Message) -> None:
         """The parts' true centres now, their velocities since the previous joint state; judged when moving."""
         qd, t = np.asarray(msg.body["qd"], float), msg.stamp_ns * 1e-9
-        x = part_centres(self.scenario, t, int(self.ids.max(initial=0)))
+        x = part_centres(self.scenario, t, self.n_parts)
         v = (x - self.last[1]) / max(t - self.last[0], 1e-6) if self.last is not None else np.full_like(x, np.nan)
         self.last = (t, x)
         self.t.append(t)
-        moving = bool(np.abs(qd).max() > 0.01)
+        moving = bool(np.abs(qd).max() > MOVING_RAD_S)
         self.violated.append(moving and self.scale(x, v, np.asarray(msg.body["q"], float), qd) < 1.0 - TOLERANCE)
 
     def summary(self) -> dict[str, float | int]:
         """``ssm_violations``: maximal runs of violating joint states; ``ssm_violation_s``: their time."""
         v = np.array(self.violated, bool)
-        dt = (self.t[-1] - self.t[0]) / (len(self.t) - 1) if len(self.t) > 1 else 0.0
-        return {"ssm_violations": len(episodes(v, v)[0]), "ssm_violation_s": round(float(v.sum() * dt), 3)}
+        seconds = round(float(v.sum() * mean_step(self.t)), 3)
+        return {"ssm_violations": len(episodes(v, v)[0]), "ssm_violation_s": seconds}
 
 
 def for_cell(node: Node, scenario: Scenario, cell: Any) -> SsmTruthMetric:
