@@ -10,7 +10,6 @@ compared too, so a difference is found where it starts.
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -165,22 +164,19 @@ def test_worst_case_steps_at_rest_matches_the_criterion():
 
 
 def test_risk_without_the_prefix_memo_is_the_same():
-    """Without room for its tree of looks the risk kernel computes every term instead of sharing them by prefix —
-    the same, with a perfect detector and with one that misses (where two cameras' looks count apart from one)."""
+    """Beyond ``max_steps`` the risk kernel computes every term instead of sharing them by observation prefix."""
     from cease_model.coos_kernels import risk_memo
 
     for coos, inp in _some_cases(7):
-        for p_detect in (1.0, 0.6):
-            c = Coos(coos.rigs, coos.grids, replace(coos.params, p_detect=p_detect, looks=2))
-            scene = c.scene(inp)
-            rng = np.random.default_rng(7)
-            vis = rng.random((30, c.params.steps, len(scene.sces))) < 0.5
-            other = (rng.random((c.params.steps, len(scene.sces))) < 0.2).astype(np.int8)
-            known = int((~scene.sces.potential).sum())
-            shared = c._risk(vis, other, scene, risk_memo(known, c.params.steps, 2))
-            alone = c._risk(vis, other, scene, risk_memo(known, c.params.steps, 2, max_nodes=0))
-            for a, b in zip(shared, alone, strict=True):
-                np.testing.assert_array_equal(a, b)
+        scene = coos.scene(inp)
+        rng = np.random.default_rng(7)
+        vis = rng.random((30, coos.params.steps, len(scene.sces))) < 0.5
+        other = rng.random((coos.params.steps, len(scene.sces))) < 0.2
+        known = int((~scene.sces.potential).sum())
+        shared = coos._risk(vis, other, scene, risk_memo(known, coos.params.steps))
+        alone = coos._risk(vis, other, scene, risk_memo(known, coos.params.steps, max_steps=0))
+        for a, b in zip(shared, alone, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_kernels_warm_up():

@@ -8,7 +8,7 @@ from test_coos import _hold, _input, _sces
 
 from cease_model.coos import Coos
 from cease_model.cpe import reach_time, revisit_weight
-from cease_model.oue import detect_chance, expected_variance_step, variance_bound_step
+from cease_model.oue import expected_variance_step, variance_bound_step
 
 FAR_X = [[1.6, 0.9, 0.3]]  # a person's part 1.5 m from the arm, standing still: no threat within 1 s
 
@@ -72,50 +72,26 @@ def test_an_unreliable_detector_makes_longer_looks_worth_more(coos, arm):
     assert gains[1] > gains[0] >= 0.0
 
 
-def test_a_second_camera_is_worth_a_look_only_when_the_detector_misses(coos, arm):
-    """With ``looks`` 2 each camera seeing a part finds it independently: with the other rig already on the hand,
-    this rig looking too lowers the risk when a look finds it with probability 0.6; it changes nothing for a perfect
-    detector, nor with ``looks`` 1 (seen by either camera: the objective before)."""
-    n = coos.params.steps
-    hand = np.array([[0.9, 0.6, 0.3]])
-    sces = replace(_sces(hand, [[-0.5, -0.5, -0.1]], sigma=0.3), u=np.zeros(1))
-    look = _hold(coos.rigs[0].aim(hand[0]), n)
-    away = _hold(coos.rigs[0].aim(np.array([-1.0, 1.5, 0.3])), n)
-    gains = []
-    for p_detect, looks in ((1.0, 2), (0.6, 1), (0.6, 2)):
-        c = Coos(coos.rigs, coos.grids, replace(coos.params, p_detect=p_detect, looks=looks))
-        scene = c.scene(_input(c, arm, sces))
-        vis = c.visibility(0, np.stack([look, away]), scene)
-        assert vis[0].any() and not vis[1].any()
-        risk, _ = c._risk(vis, np.ones(vis.shape[1:], np.int8), scene, c._memo(scene))
-        gains.append(risk[0] - risk[1])
-    assert gains[0] == gains[1] == 0.0 < gains[2]
-    np.testing.assert_allclose(detect_chance(0.6, np.array([0, 1, 2])), [0.0, 0.6, 0.84])
-
-
 def test_the_kernel_is_the_named_functions(coos, arm, rng):
     """risk_kernel against the plain numpy rollout of the same objective (expected_variance_step, eq. PoE with
-    O = detect_chance of the looks of this rig and the other, revisit_weight, log_survival, combine_cpe) on random
-    looks at known SCEs."""
+    O = p_detect, revisit_weight, log_survival, combine_cpe) on random looks at known SCEs."""
     from cease_model.cpe import combine_cpe, log_survival, poe
     from cease_model.sce import chi2_3_cdf
 
-    c = Coos(coos.rigs, coos.grids, replace(coos.params, a_max=2.0, p_detect=0.6, revisit_tau=1.5, looks=2))
+    c = Coos(coos.rigs, coos.grids, replace(coos.params, a_max=2.0, p_detect=0.6, revisit_tau=1.5))
     x = np.array([[0.9, 0.6, 0.3], [1.6, 0.9, 0.3], [0.6, -0.5, 0.2], [2.0, -1.2, 0.4]])
     v = np.array([[-0.5, -0.5, -0.1], [0.0, 0.0, 0.0], [0.0, 0.3, 0.0], [-0.3, 0.2, 0.0]])
     scene = c.scene(_input(c, arm, replace(_sces(x, v, sigma=0.2), u=np.zeros(4))))
     assert scene.reach.any() and not scene.sces.potential.any()
     vis = rng.random((6, c.params.steps, 4)) < 0.5
-    other = rng.integers(0, 3, (c.params.steps, 4)).astype(np.int8)  # two other rigs, say: at most 2 counted
-    risk, cpe = c._risk(vis, other, scene, c._memo(scene))
+    risk, cpe = c.risk(vis, scene)
     p = c.params
     lam_x, lam_v = np.broadcast_to(scene.lam_x, (6, 4)), np.broadcast_to(scene.lam_v, (6, 4))
     want_risk, want_cpe = np.zeros(6), np.zeros((6, p.steps))
     for j in range(p.steps):
-        looks = np.minimum(vis[:, j] + other[j], 2)
-        d = detect_chance(p.p_detect, looks)
+        d = p.p_detect * vis[:, j]
         lam_x, lam_v = expected_variance_step(lam_x, lam_v, p.dt, d, p.a_max, p.meas_sigma**2)
-        u = chi2_3_cdf(p.r_p**2 / lam_x) * np.where(looks > 0, scene.p_orient[1], scene.p_orient[0])
+        u = chi2_3_cdf(p.r_p**2 / lam_x) * np.where(vis[:, j], scene.p_orient[1], scene.p_orient[0])
         ln, lw = scene.l_nominal[j], scene.l_worst[j]
         pe = poe(ln, lw, d, u)
         w = np.where(~ln & ~lw, scene.reach * (1 - d) * (1 - u), 0.0)

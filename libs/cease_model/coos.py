@@ -3,12 +3,10 @@
 ``J = Σ_j γʲ ln(1 − p̂_c^j) + αʲ ln p(s^j | s^{j−1})`` over candidate trajectories of both rigs. Known and potential
 SCEs are rolled out with the OUE law under each candidate's observations; an SCE is validly observed when either
 camera sees it (frustum and no occlusion by the arm). Both rigs are chosen jointly by coordinate ascent on J.
-Issue 15: a look finds a part only with probability ``p_detect``, up to ``looks`` cameras seeing it independently
-(the rollout takes the expectation, :func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O`` =
-:func:`~cease_model.oue.detect_chance`: two cameras find it more often than one), and a known SCE out of the arm's
+Issue 15: a look finds a part only with probability ``p_detect`` (the rollout takes the expectation,
+:func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O = p_detect``), and a known SCE out of the arm's
 reach within the horizon adds ``ln(1 − w (1 − O)(1 − u))`` to J with ``w`` its :meth:`Coos.revisit` weight (not to
-the CPE), so every tracked part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective
-(``looks`` then changes nothing).
+the CPE), so every tracked part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective.
 """
 
 from __future__ import annotations
@@ -49,15 +47,14 @@ class CoosParams:
     p_detect: float = 1.0  # chance a look finds a part in view (the detector's; 1: the paper's perfect detector)
     revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
     rest_bias: float = 0.0  # per rad: J's preference for looking at the planner's rest point where risk ties (0: off)
-    looks: int = 1  # cameras whose looks at a part in one step count apart (1: seen by either, the paper's)
     potentials: PotentialParams = field(default_factory=PotentialParams)
     servo: ServoLimits = field(default_factory=ServoLimits)
 
     def __post_init__(self) -> None:
         for name in ("horizon", "smooth_sigma", "a_max", "r_p", "r_o", "meas_sigma", "eps", "d_max"):
             check_positive(f"coos.{name}", getattr(self, name))
-        if self.steps < 1 or self.rounds < 1 or self.looks < 1:
-            raise ValueError(f"coos.steps/rounds/looks: must be ≥ 1, got {self.steps}, {self.rounds}, {self.looks}")
+        if self.steps < 1 or self.rounds < 1:
+            raise ValueError(f"coos.steps/rounds: must be ≥ 1, got {self.steps}, {self.rounds}")
         if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0 or self.rest_bias < 0.0:
             raise ValueError(
                 f"coos.p_detect in (0, 1], revisit_tau and rest_bias ≥ 0: got {self.p_detect}, {self.revisit_tau}, "
@@ -225,27 +222,27 @@ class Coos:
     def risk(self, observed: np.ndarray, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
         """``Σ_j γʲ ln(1 − p̂_c^j)`` per candidate and the combined CPE ``(B, n)`` for observations ``(B, n, K)``.
 
-        Known SCEs: OUE rollout of the variance bounds in expectation over the detector (``p_detect`` per camera
-        seeing them, at most ``looks``), certainty, eq. PoE with ``O`` the chance one of them finds it, and the
-        revisit term of those out of reach (J only). Potential SCEs: certainty 0, removed once observed (DESIGN.md
-        §8.8). ``ln(1 − p̂_c) = Σ_k ln(1 − p̂_k)`` (independence, §8.4) with each ``p̂_k`` clipped below
-        ``1 − ε``, so clearing one of several certain threats still counts. Compiled
-        (:func:`~cease_model.coos_kernels.risk_kernel`: oue.expected_variance_step, sce.chi2_3_cdf, cpe.poe,
-        cpe.revisit_weight, cpe.log_survival and cpe.combine_cpe in one pass per candidate).
+        Known SCEs: OUE rollout of the variance bounds in expectation over the detector (``p_detect``), certainty,
+        eq. PoE with ``O = p_detect`` where seen, and the revisit term of those out of reach (J only). Potential
+        SCEs: certainty 0, removed once observed (DESIGN.md §8.8). ``ln(1 − p̂_c) = Σ_k ln(1 − p̂_k)``
+        (independence, §8.4) with each ``p̂_k`` clipped below ``1 − ε``, so clearing one of several certain threats
+        still counts. Compiled (:func:`~cease_model.coos_kernels.risk_kernel`: oue.expected_variance_step,
+        sce.chi2_3_cdf, cpe.poe, cpe.revisit_weight, cpe.log_survival and cpe.combine_cpe in one pass per
+        candidate).
         """
         observed = np.ascontiguousarray(observed, dtype=bool)
-        return self._risk(observed, np.zeros(observed.shape[1:], np.int8), scene, self._memo(scene))
+        return self._risk(observed, np.zeros(observed.shape[1:], bool), scene, self._memo(scene))
 
     def _memo(self, scene: Scene) -> tuple[np.ndarray, ...]:
-        return risk_memo(int((~scene.sces.potential).sum()), self.params.steps, self.params.looks)
+        return risk_memo(int((~scene.sces.potential).sum()), self.params.steps)
 
     def _risk(self, vis: np.ndarray, other: np.ndarray, scene: Scene, memo: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`risk` for observations ``vis (B, n, K)`` and the other rigs' looks ``other (n, K)`` (compiled, one
-        pass per candidate; ``memo`` shares known SCEs' terms between the calls of one cycle)."""
+        """:meth:`risk` for observations ``vis (B, n, K) | other (n, K)`` (compiled, one pass per candidate; ``memo``
+        shares known SCEs' terms between the calls of one cycle)."""
         p = self.params
         gamma = p.gamma ** np.arange(1, p.steps + 1)
         args = (scene.sces.potential, scene.lam_x, scene.lam_v, scene.p_orient, scene.l_nominal, scene.l_worst)
-        const = (p.p_detect, p.looks, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
+        const = (p.p_detect, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
         return risk_kernel(vis, other, *args, scene.reach, *const)
 
     # -- search -------------------------------------------------------------------------------------------------
@@ -273,10 +270,10 @@ class Coos:
                 if others == seen_with[r]:
                     continue
                 seen_with[r] = others
-                other = np.zeros(vis[r].shape[1:], np.int8)  # how many other rigs see each SCE
+                other = np.zeros(vis[r].shape[1:], bool)
                 for o in rigs:
                     if o != r:
-                        other += vis[o][choice[o]]
+                        other |= vis[o][choice[o]]
                 risk, cpe = self._risk(vis[r], other, scene, memo)
                 total = risk + smooth[r] + sum(smooth[o][choice[o]] for o in rigs if o != r)
                 evaluated += len(total)

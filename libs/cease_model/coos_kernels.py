@@ -152,7 +152,6 @@ def risk_kernel(
     l_worst,
     reach,
     p_detect,
-    max_looks,
     dt,
     a_max,
     meas_var,
@@ -168,14 +167,12 @@ def risk_kernel(
     cpe.log_survival. ``reach (K,)``: cpe.revisit_weight of SCEs that touch no link in the horizon, their revisit
     term in J (not in the CPE).
 
-    ``other (n, K)`` counts the other rigs' looks: a part seen by ``m`` cameras is found with
-    oue.detect_chance(p_detect, min(m, max_looks)) by at least one of them (its variance fused as by one
-    measurement).
-    A known SCE's term at step ``j`` depends only on how many cameras saw it at steps ``1..j``: ``memo`` (see
-    :func:`risk_memo`) keeps ``ln(1 − p̂)`` and ``1 − p̂`` per SCE and prefix of looks (a node of the tree of
-    prefixes), so candidates and rounds of one cycle that share a prefix share its certainty."""
+    A known SCE's term at step ``j`` depends only on whether it was observed at steps ``1..j``: ``memo`` (see
+    :func:`risk_memo`) keeps ``ln(1 − p̂)`` and ``1 − p̂`` per SCE and observation prefix (a node of the binary tree
+    of prefixes), so candidates and rounds of one cycle that share a prefix share its certainty."""
     b, n, k = vis.shape
-    filled, memo_log, memo_surv, base = memo
+    filled, memo_log, memo_surv = memo
+    use_memo = filled.shape[1] >= 2 ** (n + 1)
     risk = np.empty(b)
     cpe = np.empty((b, n))
     ln_surv, surv = np.empty(n), np.empty(n)
@@ -188,7 +185,7 @@ def risk_kernel(
         for i in range(k):
             if potential[i]:
                 for j in range(n):
-                    if vis[c, j, i] or other[j, i] > 0:
+                    if vis[c, j, i] or other[j, i]:
                         break  # seen: removed (DESIGN.md §8.8)
                     if l_nom[j, i] or l_worst[j, i]:
                         ln_surv[j] += ln_certain
@@ -197,20 +194,19 @@ def risk_kernel(
             q += 1
             lam_x, lam_v, node = lam_x0[i], lam_v0[i], 1
             for j in range(n):
-                looks = min((1 if vis[c, j, i] else 0) + other[j, i], max_looks)
-                o = looks > 0
-                of = p_detect if looks == 1 else 1.0 - (1.0 - p_detect) ** looks  # oue.detect_chance
+                o = vis[c, j, i] or other[j, i]
+                of = p_detect if o else 0.0
                 fused = lam_x * meas_var / (lam_x + meas_var)
                 lam_x = of * fused + (1.0 - of) * (lam_x + dt**2 * lam_v)
                 lam_v = lam_v + (1.0 - of) * grow_v
-                node = base * node + looks
-                if base == 0 or not filled[q, node]:
+                node = 2 * node + (1 if o else 0)
+                if not use_memo or not filled[q, node]:
                     ln, lw = 1.0 if l_nom[j, i] else 0.0, 1.0 if l_worst[j, i] else 0.0
                     u = _chi2_3_cdf(r_p2 / lam_x) * (p_orient[1, i] if o else p_orient[0, i])
                     p = (1.0 - ln) * lw * (of - 1.0) * (u - 1.0) + ln * (1.0 - of * u)
                     w = reach[i] * (1.0 - of) * (1.0 - u) if ln == 0.0 and lw == 0.0 else 0.0
                     term = np.log1p(-min(max(p + w, 0.0), 1.0 - eps)) if p + w != 0.0 else 0.0
-                    if base == 0:
+                    if not use_memo:
                         ln_surv[j] += term
                         surv[j] *= 1.0 - p
                         continue
@@ -225,12 +221,8 @@ def risk_kernel(
     return risk, cpe
 
 
-def risk_memo(
-    known: int, steps: int, looks: int = 1, max_nodes: int = 2**17
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+def risk_memo(known: int, steps: int, max_steps: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Empty memo tables of :func:`risk_kernel` for one cycle: ``(filled, ln(1 − p̂), 1 − p̂)`` per known SCE and
-    prefix of looks (0 … ``looks`` counted per step: ``2 (looks + 1)^steps`` nodes), and the tree's arity
-    ``looks + 1``; none (arity 0: every term computed) when that is more than ``max_nodes``."""
-    base = looks + 1 if 2 * (looks + 1) ** steps <= max_nodes else 0
-    nodes = 2 * base**steps if base else 1
-    return np.zeros((known, nodes), np.bool_), np.empty((known, nodes)), np.empty((known, nodes)), base
+    observation prefix (``2^(n+1)`` nodes); none (every term computed) beyond ``max_steps`` steps."""
+    nodes = 2 ** (steps + 1) if steps <= max_steps else 1
+    return np.zeros((known, nodes), np.bool_), np.empty((known, nodes)), np.empty((known, nodes))

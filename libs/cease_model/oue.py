@@ -119,9 +119,3 @@ def expected_variance_step(
     d = np.asarray(detect, dtype=float)
     fused_x = lam_x * meas_var / (lam_x + meas_var)
     return d * fused_x + (1.0 - d) * (lam_x + t**2 * lam_v), lam_v + (1.0 - d) * t**2 * a_max**2
-
-
-def detect_chance(p_detect: float, looks: np.ndarray) -> np.ndarray:
-    """The chance that at least one of ``looks`` cameras seeing a part finds it, each independently with
-    probability ``p_detect``: ``1 − (1 − p_detect)^looks`` (0 where no camera sees it; 1 for a perfect detector)."""
-    return 1.0 - (1.0 - p_detect) ** np.asarray(looks, dtype=float)
