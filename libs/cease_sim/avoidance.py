@@ -20,6 +20,8 @@ from .human import PARTS, part_label
 from .reach import reaching_person
 from .scenario import Scenario
 
+MOVING_RAD_S = 0.01  # the arm moves while some joint turns faster than this (contacts, progress, SSM-truth metrics)
+
 # fraction of the arm's sweep (its first joint, from the start to the goal) at which the hand is held
 POSITIONS = {"A": 0.2, "B": 0.4, "C": 0.6, "D": 0.8}
 FLOOR_Z = -0.75  # the floor under the 0.75 m table
@@ -63,7 +65,7 @@ class ContactMetric:
     min_pixels: int = 20
     look_until: float = 2.0  # s: "the hand was seen at the start" means within this time
     clearance: list[tuple[float, float]] = field(default_factory=list)
-    moving: list[bool] = field(default_factory=list)  # per joint state: some joint turns faster than 0.01 rad/s
+    moving: list[bool] = field(default_factory=list)  # per joint state: some joint turns faster than MOVING_RAD_S
     tcp: list[np.ndarray] = field(default_factory=list)
     original_tcp: np.ndarray | None = None
     events: list[tuple[float, str]] = field(default_factory=list)  # (time, kind) of each new planner trajectory
@@ -91,7 +93,7 @@ class ContactMetric:
         t, q = msg.stamp_ns * 1e-9, msg.body["q"]
         people, _ = self.scenario.shapes(t)
         self.clearance.append((t, people_clearance(self.arm.capsule_segments(q)[0], people)))
-        self.moving.append(bool(np.abs(msg.body["qd"]).max() > 0.01))
+        self.moving.append(bool(np.abs(msg.body["qd"]).max() > MOVING_RAD_S))
         self.tcp.append(self.arm.tcp_positions(q)[0])
         if self.reached_at is None and np.max(np.abs(q - self.scenario.arm.waypoints[-1])) <= self.goal_tolerance:
             self.reached_at = t

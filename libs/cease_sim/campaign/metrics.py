@@ -29,8 +29,9 @@ import numpy as np
 from cease_runtime.bus import Message, Node, QoS
 from services.arm_driver.service import ArmDriverParams
 
+from ..avoidance import MOVING_RAD_S
+
 NEAR_MISS_M = 0.05
-MOVING_RAD_S = 0.01  # the arm moves while some joint turns faster than this
 HORIZON_S = ArmDriverParams().horizon  # the arm_plan the tracker scores the CPE on
 
 

@@ -17,8 +17,9 @@ from cease_model.arm import ArmModel
 from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_envelopes
 from cease_runtime.bus import Message, Node, QoS
 
+from ..avoidance import MOVING_RAD_S
 from ..scenario import Scenario, part_centres
-from .metrics import MOVING_RAD_S, episodes, mean_step
+from .metrics import episodes, mean_step
 
 DT = 0.01  # s: the arm's motion over the next control period (its speed toward each part)
 TOLERANCE = 0.05  # a scale this far below 1 counts: the truth's scale is exact, the arm's speed is rounded by steps
