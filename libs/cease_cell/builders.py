@@ -56,6 +56,10 @@ def arm_driver_params(a: Assembly, instance: str) -> ArmDriverParams:
     fixed = {"task": None if a.planner else task, "horizon": coos.horizon, "steps": coos.steps}
     fixed["limbs"] = limb_links(a.cell.parts, a.cell.people)
     fixed["extents"] = part_extents(a.cell.parts, a.cell.people)
+    fixed["boxes"] = a.cell.boxes
+    if a.planner:  # SSM's clouds drop what the planner's octree drops
+        planner = arm_planner_params(a, instance)
+        fixed["paddings"] = (planner.box_padding, planner.self_padding)
     if task is None and not a.planner:
         raise ValueError("arm.task: an arm without a planner needs a task to follow")
     return a.params("arm_driver", ArmDriverParams, **fixed)

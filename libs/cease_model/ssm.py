@@ -9,6 +9,9 @@ Two forms: the standard's default (one ``v_h`` = 1.6 m/s for everyone, the faste
 the arm (tracked, plus ``k_σ`` standard deviations) which may still rise at ``a_h`` up to EN ISO 13855's 2 m/s within
 ``T_r + T_s``, ``v_r`` the arm's speed toward that part, ``Z_d`` grown by ``k_σ`` position standard deviations, and
 ``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset.
+
+With ``clouds``, the depth points that no SCE envelope explains (a hand the detector missed, a track gone astray)
+count too, as an object of unknown kind the standard asks to be kept from at ``v_h`` (:func:`unexplained_points`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ class SsmParams:
     a_h: float = 5.0  # m/s²: how fast a part may speed up toward the arm (directed form)
     v_max: float = 2.0  # m/s: the fastest a hand moves (EN ISO 13855), where the speed-up ends
     k_sigma: float = 2.0  # standard deviations of the tracked position and speed added to them (directed form)
+    clouds: bool = False  # also keep the separation from cloud points no SCE explains, as moving at v_h
+    explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by k_sigma σ) belongs to that part
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
@@ -63,6 +68,19 @@ def separation(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> float:
     if len(x) == 0:
         return float("inf")
     return float(np.min(capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)))
+
+
+def unexplained_points(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """The points ``(N, 3)`` outside every envelope — segments ``seg`` ``(K, 2, 3)`` grown by ``radius`` ``(K,)``:
+    what no tracked part accounts for. ISO/TS 15066 §5.5.4 keeps the protective separation (eq. 1) from any such
+    object at the default ``v_h``, its speed not being monitored."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    if len(seg) == 0 or len(points) == 0:
+        return points
+    seg = np.asarray(seg, float)
+    caps = np.concatenate([seg[:, 0], seg[:, 1], np.asarray(radius, float)[:, None]], axis=1)
+    ends = np.ascontiguousarray(np.repeat(points[None, :, None], 2, axis=2))
+    return points[segment_clearance(ends, caps[None])[0] > 0.0]
 
 
 def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:

@@ -18,11 +18,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_envelopes, separation, speed_scale
+from cease_model.ssm import (
+    SsmParams,
+    directed_scale,
+    directed_speeds,
+    limb_envelopes,
+    separation,
+    speed_scale,
+    unexplained_points,
+)
 from cease_model.trajectory import SampledTrajectory
 from cease_runtime.bus import Message, Node, QoS
 
 from .backend import ArmBackend
+from .clouds import CloudPoints
 from .watchdog import Watchdog, WatchdogParams, Watched
 
 Trajectory = Callable[[np.ndarray | float], np.ndarray]
@@ -42,6 +51,8 @@ class ArmDriverParams:
     ssm: SsmParams | None = None  # speed and separation monitoring (ISO/TS 15066) from the tracked SCEs
     limbs: tuple[tuple[int, int], ...] = ()  # part id pairs whose limb SSM keeps between their centres (the cell's)
     extents: dict[int, tuple[float, float, float]] = field(default_factory=dict)  # parts SSM keeps as x ∓ e
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))  # the cell's known boxes (SSM's clouds)
+    paddings: tuple[float, float] = (0.03, 0.05)  # m: cloud points this near a box / the arm are theirs (the planner's)
 
 
 class ArmDriver:
@@ -63,8 +74,12 @@ class ArmDriver:
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
+        self.clouds = None
         if params.ssm is not None:
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
+            if params.ssm.clouds:
+                self.clouds = CloudPoints(arm, params.boxes, params.paddings)
+                node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
         node.timer(1.0 / params.control_hz, self.control)
         node.timer(1.0 / params.plan_rate_hz, self.publish_plan)
         node.timer(1.0 / params.status_hz, self.publish_status)
@@ -86,6 +101,19 @@ class ArmDriver:
                 raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
         sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
         self.sces = (b["ids"], b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
+
+    def on_cloud(self, msg: Message) -> None:
+        """Keep a rig's cloud for SSM (skipped before the arm's first reading: the arm is not told from the rest)."""
+        r = self.backend.reading()
+        if r is not None:
+            self.clouds.insert(msg.body["rig"], msg.body["points"], r.q, self.node.now())
+
+    def unclassified(self, seg: np.ndarray, grown: np.ndarray) -> np.ndarray:
+        """The cloud points ``(N, 2, 3)`` (as segments) that no envelope (``seg`` grown by ``grown``) explains."""
+        if self.clouds is None:
+            return np.zeros((0, 2, 3))
+        free = unexplained_points(self.clouds.points(self.node.now()), seg, grown + self.p.ssm.explained)
+        return np.repeat(free[:, None], 2, axis=1)
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -189,12 +217,19 @@ class ArmDriver:
             seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
                 ids, x, v, tuple(fields), self.p.limbs, self.p.extents
             )
+            free = self.unclassified(seg, radius + p.k_sigma * sigma_x)  # unmonitored: at v_h, no deviations
+            zero = np.zeros(len(free))
+            seg, vel = np.concatenate([seg, free]), np.concatenate([vel, np.zeros_like(free)])
             d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
+            v_h[len(radius) :] = p.v_h
+            radius, sigma_x, sigma_v = (np.concatenate([f, zero]) for f in (radius, sigma_x, sigma_v))
             target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-            target = speed_scale(separation(x, fields[0], caps), speed, p)
+            free = self.unclassified(np.repeat(np.asarray(x, float)[:, None], 2, axis=1), fields[0])[:, 0]
+            gap = min(separation(x, fields[0], caps), separation(free, np.zeros(len(free)), caps))
+            target = speed_scale(gap, speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
         return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))

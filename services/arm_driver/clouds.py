@@ -1,0 +1,37 @@
+"""The rigs' latest obstacle clouds as speed and separation monitoring sees them: points on the known boxes and on
+the arm dropped (as the planner drops them from its octree), only those within reach of the arm kept, a rig's cloud
+forgotten once it is older than ``max_age``. Which of them no SCE explains is decided at every control step against
+the SCEs of that step (:func:`cease_model.ssm.unexplained_points`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cease_model.arm import ArmModel
+from cease_model.geometry import capsule_clearance
+from cease_model.planning import drop_known_points
+
+# m: cloud points farther than this from every link cannot limit the speed (eq. 1's S_p at the arm's top joint speed
+# and acceleration, an object at 2 m/s: about 1.35 m)
+REACH = 1.5
+
+
+class CloudPoints:
+    def __init__(self, arm: ArmModel, boxes: np.ndarray, paddings: tuple[float, float], max_age: float = 0.5) -> None:
+        """``paddings``: how near a known box and the arm a point is taken to be theirs (the planner's)."""
+        self.arm, self.boxes, self.max_age = arm, np.asarray(boxes, float).reshape(-1, 6), max_age
+        self.box_padding, self.self_padding = paddings
+        self.latest: dict[str, tuple[float, np.ndarray]] = {}  # rig → (received at, points)
+
+    def insert(self, rig: str, points: np.ndarray, q: np.ndarray, now: float) -> None:
+        """A rig's cloud received at ``now`` with the arm at ``q``: what is not a box or the arm, within reach."""
+        caps = self.arm.capsules_at(q)
+        kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
+        if len(kept):
+            kept = kept[capsule_clearance(kept, caps[None]) < REACH]
+        self.latest[rig] = (now, kept)
+
+    def points(self, now: float) -> np.ndarray:
+        """Every fresh rig's kept points ``(N, 3)``."""
+        fresh = [p for t, p in self.latest.values() if now - t <= self.max_age]
+        return np.concatenate(fresh) if fresh else np.zeros((0, 3))
