@@ -10,8 +10,10 @@ the arm (tracked, plus ``k_σ`` standard deviations) which may still rise at ``a
 ``T_r + T_s``, ``v_r`` the arm's speed toward that part, ``Z_d`` grown by ``k_σ`` position standard deviations, and
 ``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset.
 
-With ``clouds``, the depth points that no SCE envelope explains (a hand the detector missed, a track gone astray)
-count too, as an object of unknown kind the standard asks to be kept from at ``v_h`` (:func:`unexplained_points`).
+With ``clouds``, the depth points near the arm count too — the measured surface where a track is off, a hand the
+detector missed: a point inside a part's grown envelope as that part's surface, moving with it (the measured
+position, the tracked speed), any other as an object of unknown kind the standard asks to be kept from at ``v_h``
+(:func:`point_owners`, :func:`with_cloud_points`).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import capsule_clearance
+from .geometry import capsule_clearance, point_segment_distance
 from .scene_kernels import segment_clearance
 
 
@@ -41,7 +43,7 @@ class SsmParams:
     a_h: float = 5.0  # m/s²: how fast a part may speed up toward the arm (directed form)
     v_max: float = 2.0  # m/s: the fastest a hand moves (EN ISO 13855), where the speed-up ends
     k_sigma: float = 2.0  # standard deviations of the tracked position and speed added to them (directed form)
-    clouds: bool = False  # also keep the separation from cloud points no SCE explains, as moving at v_h
+    clouds: bool = False  # also keep the separation from the cloud points (a part's moving with it, others at v_h)
     explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by k_sigma σ) belongs to that part
 
 
@@ -70,17 +72,43 @@ def separation(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> float:
     return float(np.min(capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)))
 
 
-def unexplained_points(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """The points ``(N, 3)`` outside every envelope — segments ``seg`` ``(K, 2, 3)`` grown by ``radius`` ``(K,)``:
-    what no tracked part accounts for. ISO/TS 15066 §5.5.4 keeps the protective separation (eq. 1) from any such
-    object at the default ``v_h``, its speed not being monitored."""
+def point_owners(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """For each cloud point ``(N, 3)`` the envelope it lies in — segments ``seg`` ``(K, 2, 3)`` grown by ``radius``
+    ``(K,)`` —, the nearest when in several, −1 when in none. A part's points move with the part; ISO/TS 15066
+    §5.5.4 keeps the protective separation (eq. 1) from a point no part accounts for at the default ``v_h``, its
+    speed not being monitored."""
     points = np.asarray(points, float).reshape(-1, 3)
     if len(seg) == 0 or len(points) == 0:
-        return points
+        return np.full(len(points), -1)
     seg = np.asarray(seg, float)
-    caps = np.concatenate([seg[:, 0], seg[:, 1], np.asarray(radius, float)[:, None]], axis=1)
-    ends = np.ascontiguousarray(np.repeat(points[None, :, None], 2, axis=2))
-    return points[segment_clearance(ends, caps[None])[0] > 0.0]
+    dist, _ = point_segment_distance(points[:, None], seg[None, :, 0], seg[None, :, 1])
+    gap = dist - np.asarray(radius, float)[None]
+    nearest = np.argmin(gap, axis=1)
+    return np.where(gap[np.arange(len(points)), nearest] <= 0.0, nearest, -1)
+
+
+def with_cloud_points(
+    envelopes: tuple[np.ndarray, ...], points: np.ndarray, age: np.ndarray, owner: np.ndarray, v_h: float
+) -> tuple[np.ndarray, ...]:
+    """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points
+    appended as envelopes of their own, and which envelopes are unmonitored: a point of a part (``owner`` ≥ 0, from
+    :func:`point_owners`) moved on at the part's speed for its ``age`` (s since capture), the part's speed deviation,
+    no position deviation (measured); any other a sphere grown by ``v_h · age`` (how far an object at ``v_h`` may
+    have come since), to be kept from at ``v_h``."""
+    seg, vel, radius, sigma_x, sigma_v = envelopes
+    mine, zero = owner >= 0, np.zeros(len(points))
+    part = np.maximum(owner, 0) if len(radius) else np.zeros(0, int)  # (owner −1: masked)
+    v = np.where(mine[:, None], vel[part].mean(axis=1), 0.0) if len(radius) else np.zeros((len(points), 3))
+    s_v = np.where(mine, sigma_v[part], 0.0) if len(radius) else zero
+    points = points + v * age[:, None]
+    return (
+        np.concatenate([seg, np.repeat(points[:, None], 2, axis=1)]),
+        np.concatenate([vel, np.repeat(v[:, None], 2, axis=1)]),
+        np.concatenate([radius, np.where(mine, 0.0, v_h * age)]),
+        np.concatenate([sigma_x, zero]),
+        np.concatenate([sigma_v, s_v]),
+        np.concatenate([np.zeros(len(radius), bool), ~mine]),
+    )
 
 
 def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The rigs' latest obstacle clouds as speed and separation monitoring sees them: points on the known boxes and on
 the arm dropped (as the planner drops them from its octree), only those within reach of the arm kept, a rig's cloud
-forgotten once it is older than ``max_age``. Which of them no SCE explains is decided at every control step against
-the SCEs of that step (:func:`cease_model.ssm.unexplained_points`)."""
+forgotten once received more than ``max_age`` ago. Which part each belongs to, if any, is decided against the SCEs
+(:func:`cease_model.ssm.point_owners`)."""
 
 from __future__ import annotations
 
@@ -21,17 +21,27 @@ class CloudPoints:
         """``paddings``: how near a known box and the arm a point is taken to be theirs (the planner's)."""
         self.arm, self.boxes, self.max_age = arm, np.asarray(boxes, float).reshape(-1, 6), max_age
         self.box_padding, self.self_padding = paddings
-        self.latest: dict[str, tuple[float, np.ndarray]] = {}  # rig → (received at, points)
+        self.latest: dict[str, tuple[float, float, np.ndarray]] = {}  # rig → (received at, captured at, points)
+        self.inserted = 0  # clouds kept so far (with :meth:`fresh`, what the kept points depend on)
 
-    def insert(self, rig: str, points: np.ndarray, q: np.ndarray, now: float) -> None:
-        """A rig's cloud received at ``now`` with the arm at ``q``: what is not a box or the arm, within reach."""
+    def insert(self, rig: str, points: np.ndarray, captured: float, q: np.ndarray, now: float) -> None:
+        """A rig's cloud ``captured`` at, received at ``now`` with the arm at ``q``: what is not a box or the arm,
+        within reach."""
         caps = self.arm.capsules_at(q)
         kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
         if len(kept):
             kept = kept[capsule_clearance(kept, caps[None]) < REACH]
-        self.latest[rig] = (now, kept)
+        self.latest[rig] = (now, min(captured, now), kept)
+        self.inserted += 1
 
-    def points(self, now: float) -> np.ndarray:
-        """Every fresh rig's kept points ``(N, 3)``."""
-        fresh = [p for t, p in self.latest.values() if now - t <= self.max_age]
-        return np.concatenate(fresh) if fresh else np.zeros((0, 3))
+    def fresh(self, now: float) -> tuple[str, ...]:
+        """The rigs whose latest cloud is at most ``max_age`` old."""
+        return tuple(rig for rig, (t, _, _) in self.latest.items() if now - t <= self.max_age)
+
+    def points(self, now: float) -> tuple[np.ndarray, np.ndarray]:
+        """Every fresh rig's kept points ``(N, 3)`` and their age ``(N,)`` (s since captured)."""
+        fresh = [self.latest[rig] for rig in self.fresh(now)]
+        if not fresh:
+            return np.zeros((0, 3)), np.zeros(0)
+        age = [np.full(len(p), now - c) for _, c, p in fresh]
+        return np.concatenate([p for *_, p in fresh]), np.concatenate(age)

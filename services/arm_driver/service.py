@@ -23,9 +23,10 @@ from cease_model.ssm import (
     directed_scale,
     directed_speeds,
     limb_envelopes,
+    point_owners,
     separation,
     speed_scale,
-    unexplained_points,
+    with_cloud_points,
 )
 from cease_model.trajectory import SampledTrajectory
 from cease_runtime.bus import Message, Node, QoS
@@ -74,7 +75,9 @@ class ArmDriver:
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
-        self.clouds = None
+        self.clouds: CloudPoints | None = None
+        self.sces_kept = 0  # SCE messages kept (the unexplained cloud points are decided once per SCE or cloud)
+        self._owned: tuple[tuple, np.ndarray, np.ndarray] = ((), np.zeros((0, 3)), np.zeros(0, int))
         if params.ssm is not None:
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
             if params.ssm.clouds:
@@ -101,19 +104,24 @@ class ArmDriver:
                 raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
         sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
         self.sces = (b["ids"], b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
+        self.sces_kept += 1
 
     def on_cloud(self, msg: Message) -> None:
         """Keep a rig's cloud for SSM (skipped before the arm's first reading: the arm is not told from the rest)."""
         r = self.backend.reading()
         if r is not None:
-            self.clouds.insert(msg.body["rig"], msg.body["points"], r.q, self.node.now())
+            b = msg.body
+            self.clouds.insert(b["rig"], b["points"], b["frame_stamp_ns"] * 1e-9, r.q, self.node.now())
 
-    def unclassified(self, seg: np.ndarray, grown: np.ndarray) -> np.ndarray:
-        """The cloud points ``(N, 2, 3)`` (as segments) that no envelope (``seg`` grown by ``grown``) explains."""
-        if self.clouds is None:
-            return np.zeros((0, 2, 3))
-        free = unexplained_points(self.clouds.points(self.node.now()), seg, grown + self.p.ssm.explained)
-        return np.repeat(free[:, None], 2, axis=1)
+    def cloud_points(self, seg: np.ndarray, grown: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kept cloud points, their age and the envelope (``seg`` grown by ``grown``) each belongs to (−1: none,
+        decided once per SCE or cloud update: control runs faster than both)."""
+        now = self.node.now()
+        key = (self.sces_kept, self.clouds.inserted, self.clouds.fresh(now))
+        points, age = self.clouds.points(now)
+        if self._owned[0] != key:
+            self._owned = (key, points, point_owners(points, seg, grown + self.p.ssm.explained))
+        return points, age, self._owned[2]
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -217,18 +225,19 @@ class ArmDriver:
             seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
                 ids, x, v, tuple(fields), self.p.limbs, self.p.extents
             )
-            free = self.unclassified(seg, radius + p.k_sigma * sigma_x)  # unmonitored: at v_h, no deviations
-            zero = np.zeros(len(free))
-            seg, vel = np.concatenate([seg, free]), np.concatenate([vel, np.zeros_like(free)])
+            unmonitored = np.zeros(len(radius), bool)
+            if self.clouds is not None:
+                cloud = self.cloud_points(seg, radius + p.k_sigma * sigma_x)
+                envelopes = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), *cloud, p.v_h)
+                seg, vel, radius, sigma_x, sigma_v, unmonitored = envelopes
             d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
-            v_h[len(radius) :] = p.v_h
-            radius, sigma_x, sigma_v = (np.concatenate([f, zero]) for f in (radius, sigma_x, sigma_v))
+            v_h[unmonitored] = p.v_h
             target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-            free = self.unclassified(np.repeat(np.asarray(x, float)[:, None], 2, axis=1), fields[0])[:, 0]
-            gap = min(separation(x, fields[0], caps), separation(free, np.zeros(len(free)), caps))
+            points = self.clouds.points(self.node.now())[0] if self.clouds is not None else np.zeros((0, 3))
+            gap = min(separation(x, fields[0], caps), separation(points, np.zeros(len(points)), caps))  # all at v_h
             target = speed_scale(gap, speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt

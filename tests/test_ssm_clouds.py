@@ -1,0 +1,90 @@
+"""Speed and separation monitoring against the depth points near the arm (``SsmParams.clouds``): a part's points
+move with it, the others are kept from at ``v_h``."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from arm_helpers import sim_driver
+
+from cease_model.arm import load_jaka_zu7
+from cease_model.ssm import SsmParams, point_owners, with_cloud_points
+from cease_model.trajectory import JointLimits, min_jerk_segment
+from cease_runtime.bus import Node, QoS
+from cease_runtime.lockstep import LockstepTransport
+from services.arm_driver.service import ArmDriverParams
+
+ARM = load_jaka_zu7()
+LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
+START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+P = SsmParams(directed=True, clouds=True)
+
+
+def test_a_point_belongs_to_the_nearest_grown_envelope_it_lies_in():
+    seg = np.array([[[0.0, 0, 0], [0.2, 0, 0]], [[0.0, 0.2, 0], [0.0, 0.2, 0]]])
+    points = np.array([[0.1, 0.05, 0], [0.1, 0.3, 0], [0.35, 0, 0], [0.28, 0.0, 0.0], [0.0, 0.16, 0.0]])
+    np.testing.assert_array_equal(point_owners(points, seg, np.array([0.1, 0.1])), [0, -1, -1, 0, 1])
+    np.testing.assert_array_equal(point_owners(points, seg[:0], np.zeros(0)), [-1] * 5)  # nothing tracked
+    assert point_owners(np.zeros((0, 3)), seg, np.array([0.1, 0.1])).shape == (0,)
+
+
+def test_a_parts_points_move_with_it_and_an_unmonitored_point_grows_by_v_h():
+    seg, vel = np.zeros((1, 2, 3)), np.tile([1.0, 0.0, 0.0], (1, 2, 1))
+    envelopes = (seg, vel, np.array([0.05]), np.array([0.01]), np.array([0.2]))
+    points, age = np.array([[0.1, 0.0, 0.0], [1.0, 1.0, 1.0]]), np.array([0.1, 0.1])
+    seg2, vel2, radius, s_x, s_v, unmonitored = with_cloud_points(envelopes, points, age, np.array([0, -1]), 1.6)
+    np.testing.assert_allclose(seg2[1:, 0], [[0.2, 0.0, 0.0], [1.0, 1.0, 1.0]])  # 0.1 s at 1 m/s: 0.1 m on
+    np.testing.assert_allclose(vel2[1:, 0], [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(radius, [0.05, 0.0, 0.16])  # the unknown object may have come 0.16 m
+    np.testing.assert_allclose(s_x, [0.01, 0.0, 0.0]) and np.testing.assert_allclose(s_v, [0.2, 0.2, 0.0])
+    np.testing.assert_array_equal(unmonitored, [False, False, True])
+    alone = with_cloud_points(tuple(e[:0] for e in envelopes), points, age, np.array([-1, -1]), 1.6)
+    np.testing.assert_array_equal(alone[-1], [True, True])
+
+
+def _scales(point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None) -> list[float]:
+    """The driver's speed scale while the arm sweeps past ``point``, seen in every cloud (and tracked as a still
+    part when ``tracked``)."""
+    bus = LockstepTransport()
+    extra = {} if boxes is None else {"boxes": boxes}
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=params, **extra))
+    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    camera = Node(bus, "t", "perception", "left")
+    n = 1 if tracked else 0
+    sces = {"ids": np.zeros(n, np.int32), **{k: np.zeros((n, 3)) for k in "ovw"}, "x": np.tile(point, (n, 1))}
+    sces |= {"cov": np.tile(1e-4 * np.eye(3), (n, 4, 1, 1)), "u": np.ones(n), "radius": np.full(n, 0.05)}
+    sces |= {"cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
+    bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
+    cloud = {"rig": "left", "points": (point + np.array([[0, 0, 0], [0, 0, 0.02]])).astype(np.float32)}
+    cloud |= {"camera_position": np.array([0.0, 0.5, 0.3]), "frame_stamp_ns": 0}
+    bus.every(0.1, lambda: camera.publish("obstacle_cloud", "cease/obstacle_cloud/v1", cloud))
+    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    scales: list[float] = []
+    bus.every(0.05, lambda: scales.append(driver.k))
+    bus.run_until(2.2)
+    return scales
+
+
+POINT = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m above the nearest link
+
+
+def test_a_still_tracked_part_hardly_slows_the_arm_but_the_same_object_untracked_does():
+    assert min(_scales(POINT, P, tracked=True)) > 0.8  # its points are the part's, at rest
+    assert min(_scales(POINT, P, tracked=False)) < 0.5  # unmonitored: it could come at v_h
+    assert min(_scales(POINT, replace(P, clouds=False), tracked=False)) == 1.0  # without clouds: not seen at all
+
+
+def test_the_standard_form_keeps_its_distance_from_unexplained_points_too():
+    standard = replace(P, directed=False)
+    assert min(_scales(POINT, standard, tracked=False)) < min(_scales(POINT, replace(standard, clouds=False), False))
+
+
+@pytest.mark.parametrize("below", [-0.01, 0.1])
+def test_points_on_a_known_box_are_the_box(below):
+    """A box whose top is ``below`` the object's lowest point: within the 3 cm padding the points are the box's."""
+    box = np.concatenate([POINT - 0.3, POINT - [0.0, 0.0, below]])[None] + [[0, 0, 0, 0.3, 0.3, 0]]
+    expected_free = below > 0.03
+    assert (min(_scales(POINT, P, tracked=False, boxes=box)) < 0.5) == expected_free
