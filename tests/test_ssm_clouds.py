@@ -8,6 +8,7 @@ import pytest
 from arm_helpers import sim_driver
 
 from cease_model.arm import load_jaka_zu7
+from cease_model.depth_processing import drop_isolated
 from cease_model.ssm import SsmParams, point_owners, with_cloud_points
 from cease_model.trajectory import JointLimits, min_jerk_segment
 from cease_runtime.bus import Node, QoS
@@ -43,6 +44,15 @@ def test_a_parts_points_move_with_it_and_an_unmonitored_point_grows_by_v_h():
     np.testing.assert_array_equal(alone[-1], [True, True])
 
 
+BLOB = np.stack(np.meshgrid([-0.02, 0, 0.02], [-0.02, 0, 0.02], [0, 0.02]), axis=-1).reshape(-1, 3)  # 2 cm voxels
+
+
+def test_isolated_points_are_noise():
+    noise = np.array([[1.0, 1.0, 1.0], [1.06, 1.0, 1.0]])
+    np.testing.assert_array_equal(drop_isolated(np.concatenate([BLOB, noise]), 0.05, 3), BLOB)
+    assert drop_isolated(noise, 0.05, 3).shape == (0, 3)
+
+
 def _scales(point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None) -> list[float]:
     """The driver's speed scale while the arm sweeps past ``point``, seen in every cloud (and tracked as a still
     part when ``tracked``)."""
@@ -56,7 +66,7 @@ def _scales(point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarr
     sces |= {"cov": np.tile(1e-4 * np.eye(3), (n, 4, 1, 1)), "u": np.ones(n), "radius": np.full(n, 0.05)}
     sces |= {"cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
     bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
-    cloud = {"rig": "left", "points": (point + np.array([[0, 0, 0], [0, 0, 0.02]])).astype(np.float32)}
+    cloud = {"rig": "left", "points": (point + BLOB).astype(np.float32)}
     cloud |= {"camera_position": np.array([0.0, 0.5, 0.3]), "frame_stamp_ns": 0}
     bus.every(0.1, lambda: camera.publish("obstacle_cloud", "cease/obstacle_cloud/v1", cloud))
     traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)

@@ -45,6 +45,7 @@ class SsmParams:
     k_sigma: float = 2.0  # standard deviations of the tracked position and speed added to them (directed form)
     clouds: bool = False  # also keep the separation from the cloud points (a part's moving with it, others at v_h)
     explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by k_sigma σ) belongs to that part
+    v_unknown: float = 1.6  # m/s: how fast a cloud point no part explains is taken to come (the standard's v_h)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:

@@ -1,5 +1,6 @@
 """The rigs' latest obstacle clouds as speed and separation monitoring sees them: points on the known boxes and on
-the arm dropped (as the planner drops them from its octree), only those within reach of the arm kept, a rig's cloud
+the arm dropped (as the planner drops them from its octree), then isolated points (noise: a box edge beyond its
+padding, a flying pixel), only those within reach of the arm kept, a rig's cloud
 forgotten once received more than ``max_age`` ago. Which part each belongs to, if any, is decided against the SCEs
 (:func:`cease_model.ssm.point_owners`)."""
 
@@ -8,12 +9,16 @@ from __future__ import annotations
 import numpy as np
 
 from cease_model.arm import ArmModel
+from cease_model.depth_processing import drop_isolated
 from cease_model.geometry import capsule_clearance
 from cease_model.planning import drop_known_points
 
 # m: cloud points farther than this from every link cannot limit the speed (eq. 1's S_p at the arm's top joint speed
 # and acceleration, an object at 2 m/s: about 1.35 m)
 REACH = 1.5
+# a kept point has at least this many others within this radius (m; the clouds are downsampled to 2 cm voxels, a
+# 10 cm hand seen from one side leaves some 15)
+NEIGHBOURS, NEIGHBOUR_RADIUS = 3, 0.05
 
 
 class CloudPoints:
@@ -29,6 +34,7 @@ class CloudPoints:
         within reach."""
         caps = self.arm.capsules_at(q)
         kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
+        kept = drop_isolated(kept, NEIGHBOUR_RADIUS, NEIGHBOURS)
         if len(kept):
             kept = kept[capsule_clearance(kept, caps[None]) < REACH]
         self.latest[rig] = (now, min(captured, now), kept)

@@ -228,10 +228,10 @@ class ArmDriver:
             unmonitored = np.zeros(len(radius), bool)
             if self.clouds is not None:
                 cloud = self.cloud_points(seg, radius + p.k_sigma * sigma_x)
-                envelopes = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), *cloud, p.v_h)
+                envelopes = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), *cloud, p.v_unknown)
                 seg, vel, radius, sigma_x, sigma_v, unmonitored = envelopes
             d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
-            v_h[unmonitored] = p.v_h
+            v_h[unmonitored] = p.v_unknown
             target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
