@@ -8,7 +8,7 @@ import pytest
 from arm_helpers import sim_driver
 
 from cease_model.arm import load_jaka_zu7
-from cease_model.depth_processing import drop_isolated
+from cease_model.depth_processing import isolated_points
 from cease_model.ssm import SsmParams, point_owners, with_cloud_points
 from cease_model.trajectory import JointLimits, min_jerk_segment
 from cease_runtime.bus import Node, QoS
@@ -49,8 +49,8 @@ BLOB = np.stack(np.meshgrid([-0.02, 0, 0.02], [-0.02, 0, 0.02], [0, 0.02]), axis
 
 def test_isolated_points_are_noise():
     noise = np.array([[1.0, 1.0, 1.0], [1.06, 1.0, 1.0]])
-    np.testing.assert_array_equal(drop_isolated(np.concatenate([BLOB, noise]), 0.05, 3), BLOB)
-    assert drop_isolated(noise, 0.05, 3).shape == (0, 3)
+    np.testing.assert_array_equal(isolated_points(np.concatenate([BLOB, noise]), 0.05, 3), [False] * 18 + [True] * 2)
+    np.testing.assert_array_equal(isolated_points(noise, 0.05, 3), [True, True])
 
 
 def _scales(point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None) -> list[float]:

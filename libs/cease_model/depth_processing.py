@@ -220,14 +220,13 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     return points[first_per_voxel(points, voxel)] if len(points) else points.reshape(0, 3)
 
 
-def drop_isolated(points: np.ndarray, radius: float, neighbours: int) -> np.ndarray:
-    """The points ``(N, 3)`` with at least ``neighbours`` others within ``radius``: a radius outlier filter (PCL's
-    RadiusOutlierRemoval) — a surface in a voxel-downsampled cloud has many, a flying pixel or a box edge's noise
-    beyond its padding has none."""
+def isolated_points(points: np.ndarray, radius: float, neighbours: int) -> np.ndarray:
+    """Which of the points ``(N, 3)`` have fewer than ``neighbours`` others within ``radius``: a radius outlier
+    filter's rejects (PCL's RadiusOutlierRemoval) — a surface in a voxel-downsampled cloud has many neighbours, a
+    flying pixel or a box edge's noise beyond its padding none."""
     from scipy.spatial import cKDTree
 
     points = np.asarray(points, float).reshape(-1, 3)
     if len(points) <= neighbours:
-        return points[:0]
-    counts = cKDTree(points).query_ball_point(points, radius, return_length=True)
-    return points[counts > neighbours]  # (each point counts itself)
+        return np.ones(len(points), bool)
+    return cKDTree(points).query_ball_point(points, radius, return_length=True) <= neighbours  # (counts itself)

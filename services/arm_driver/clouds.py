@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.depth_processing import drop_isolated
+from cease_model.depth_processing import isolated_points
 from cease_model.geometry import capsule_clearance
 from cease_model.planning import drop_known_points
 
@@ -34,9 +34,11 @@ class CloudPoints:
         within reach."""
         caps = self.arm.capsules_at(q)
         kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
-        kept = drop_isolated(kept, NEIGHBOUR_RADIUS, NEIGHBOURS)
-        if len(kept):
-            kept = kept[capsule_clearance(kept, caps[None]) < REACH]
+        if len(kept):  # within reach, and their neighbours: the outlier filter counts as on the whole cloud
+            clearance = capsule_clearance(kept, caps[None])
+            near = clearance < REACH + NEIGHBOUR_RADIUS
+            kept, clearance = kept[near], clearance[near]
+            kept = kept[~isolated_points(kept, NEIGHBOUR_RADIUS, NEIGHBOURS) & (clearance < REACH)]
         self.latest[rig] = (now, min(captured, now), kept)
         self.inserted += 1
 
