@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from fuzz_payloads import example, malformed
 
+from cease_cell.description import CAMPAIGN_SSM
 from cease_runtime.bus import Node, QoS, key_matches
 from cease_runtime.codec import Envelope, encode
 from cease_runtime.lockstep import LockstepTransport
@@ -18,7 +19,7 @@ from cease_sim.scenario import load_scenario
 @pytest.fixture(scope="module")
 def fuzzed():
     registry = default_registry()
-    cell = Cell(load_scenario("avoidance"), planner=True)
+    cell = Cell(load_scenario("avoidance"), planner=True, ssm=CAMPAIGN_SSM)  # SSM with the clouds: the campaign's
     bus = LockstepTransport()
     subscriptions: list[tuple[str, str, str]] = []  # (node, pattern, schema)
     original = Node.subscribe
