@@ -13,6 +13,7 @@ from cease_model.ssm import SsmParams, point_owners, with_cloud_points
 from cease_model.trajectory import JointLimits, min_jerk_segment
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
+from services.arm_driver.clouds import CloudPoints
 from services.arm_driver.service import ArmDriverParams
 
 ARM = load_jaka_zu7()
@@ -98,3 +99,14 @@ def test_points_on_a_known_box_are_the_box(below):
     box = np.concatenate([POINT - 0.3, POINT - [0.0, 0.0, below]])[None] + [[0, 0, 0, 0.3, 0.3, 0]]
     expected_free = below > 0.03
     assert (min(_scales(POINT, P, tracked=False, boxes=box)) < 0.5) == expected_free
+
+
+def test_clouds_are_forgotten_when_old_and_their_age_is_bounded():
+    clouds = CloudPoints(ARM, np.zeros((0, 6)), (0.03, 0.05), max_age=0.5)
+    clouds.insert("left", POINT + BLOB, captured=-100.0, q=START, now=1.0)  # a camera clock far behind
+    clouds.insert("fuzz", POINT + BLOB, captured=5.0, q=START, now=1.2)  # and one ahead
+    points, age = clouds.points(1.3)
+    assert len(points) == 2 * len(BLOB) and set(np.round(age, 6)) == {0.8, 0.1}
+    assert clouds.fresh(1.6) == ("fuzz",)
+    clouds.insert("right", POINT + BLOB, captured=2.0, q=START, now=2.0)
+    assert set(clouds.latest) == {"right"}  # the others, received over 0.5 s ago, are gone

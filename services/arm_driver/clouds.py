@@ -1,7 +1,7 @@
 """The rigs' latest obstacle clouds as speed and separation monitoring sees them: points on the known boxes and on
 the arm dropped (as the planner drops them from its octree), then isolated points (noise: a box edge beyond its
-padding, a flying pixel), only those within reach of the arm kept, a rig's cloud
-forgotten once received more than ``max_age`` ago. Which part each belongs to, if any, is decided against the SCEs
+padding, a flying pixel); only those within reach of the arm kept; a rig's cloud forgotten once received more than
+``max_age`` ago. Which part each point belongs to, if any, is decided against the SCEs
 (:func:`cease_model.ssm.point_owners`)."""
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ class CloudPoints:
         self.inserted = 0  # clouds kept so far (with :meth:`fresh`, what the kept points depend on)
 
     def insert(self, rig: str, points: np.ndarray, captured: float, q: np.ndarray, now: float) -> None:
-        """A rig's cloud ``captured`` at, received at ``now`` with the arm at ``q``: what is not a box or the arm,
-        within reach."""
+        """A rig's cloud ``captured`` at (taken within ``max_age`` before ``now``: a camera clock off the host's),
+        received at ``now`` with the arm at ``q``: what is not a box or the arm, within reach. Clouds received more
+        than ``max_age`` ago are forgotten (whatever their rig's name)."""
         caps = self.arm.capsules_at(q)
         kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
         if len(kept):  # within reach, and their neighbours: the outlier filter counts as on the whole cloud
@@ -39,7 +40,8 @@ class CloudPoints:
             near = clearance < REACH + NEIGHBOUR_RADIUS
             kept, clearance = kept[near], clearance[near]
             kept = kept[~isolated_points(kept, NEIGHBOUR_RADIUS, NEIGHBOURS) & (clearance < REACH)]
-        self.latest[rig] = (now, min(captured, now), kept)
+        self.latest = {r: c for r, c in self.latest.items() if now - c[0] <= self.max_age}
+        self.latest[rig] = (now, float(np.clip(captured, now - self.max_age, now)), kept)
         self.inserted += 1
 
     def fresh(self, now: float) -> tuple[str, ...]:

@@ -77,7 +77,7 @@ class ArmDriver:
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
         self.clouds: CloudPoints | None = None
         self.sces_kept = 0  # SCE messages kept (the unexplained cloud points are decided once per SCE or cloud)
-        self._owned: tuple[tuple, np.ndarray, np.ndarray] = ((), np.zeros((0, 3)), np.zeros(0, int))
+        self._owners: tuple[tuple, np.ndarray] = ((), np.zeros(0, int))  # (what they were decided on, owners)
         if params.ssm is not None:
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
             if params.ssm.clouds:
@@ -119,9 +119,9 @@ class ArmDriver:
         now = self.node.now()
         key = (self.sces_kept, self.clouds.inserted, self.clouds.fresh(now))
         points, age = self.clouds.points(now)
-        if self._owned[0] != key:
-            self._owned = (key, points, point_owners(points, seg, grown + self.p.ssm.explained))
-        return points, age, self._owned[2]
+        if self._owners[0] != key:
+            self._owners = (key, point_owners(points, seg, grown + self.p.ssm.explained))
+        return points, age, self._owners[1]
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
