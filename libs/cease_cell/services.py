@@ -63,6 +63,8 @@ def manifest(cell: CellDescription, name: str, instance: str) -> tuple[list[Port
     if name == "arm_driver":
         ins = [_cmd("arm_planner/main/trajectory", "cease/arm_trajectory/v1"), _cmd("*/*/protective_stop", "")]
         outs = [joint, plan, _cmd(f"{me}/arm_status", "cease/arm_status/v1"), _cmd(f"{me}/watchdog", "")]
+        if cell.params.get("arm_driver", {}).get("ssm", {}).get("clouds"):  # SSM from the depth points too
+            ins.append(Port("perception/*/obstacle_cloud", "cease/obstacle_cloud/v1"))
         return [*ins, sces], outs
     if name == "arm_planner":
         ins = [Port("perception/*/obstacle_cloud", "cease/obstacle_cloud/v1"), joint, sces]
