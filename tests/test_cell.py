@@ -31,7 +31,7 @@ def test_check_resolves_the_real_cell():
     assert text.count("backend camera realsense") == 2 and text.count("backend head feetech") == 2
     assert "calibration=calibration/left.toml" in text and "intrinsics from the device" in text
     assert "pub cease/cell1/camera/left/frame" in text and "sub cease/cell1/camera/right/frame" in text
-    driver = text[text.index("arm_driver/main") : text.index("arm_planner/main")]
+    driver = text[text.index("  arm_driver/main  (") : text.index("  arm_planner/main  (")]
     assert "clouds=True" in driver and "sub cease/cell1/perception/*/obstacle_cloud" in driver  # SSM's clouds
 
 
