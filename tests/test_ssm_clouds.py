@@ -105,7 +105,8 @@ def test_clouds_are_forgotten_when_old_and_their_age_is_bounded():
     clouds = CloudPoints(ARM, np.zeros((0, 6)), (0.03, 0.05), max_age=0.5)
     clouds.insert("left", POINT + BLOB, captured=-100.0, q=START, now=1.0)  # a camera clock far behind
     clouds.insert("fuzz", POINT + BLOB, captured=5.0, q=START, now=1.2)  # and one ahead
-    points, age = clouds.points(1.3)
+    points, captured = clouds.points(clouds.fresh(1.3))
+    age = 1.3 - captured
     assert len(points) == 2 * len(BLOB) and set(np.round(age, 6)) == {0.8, 0.1}
     assert clouds.fresh(1.6) == ("fuzz",)
     clouds.insert("right", POINT + BLOB, captured=2.0, q=START, now=2.0)

@@ -98,9 +98,8 @@ def with_cloud_points(
     have come since), to be kept from at ``v_h``."""
     seg, vel, radius, sigma_x, sigma_v = envelopes
     mine, zero = owner >= 0, np.zeros(len(points))
-    part = np.maximum(owner, 0) if len(radius) else np.zeros(0, int)  # (owner −1: masked)
-    v = np.where(mine[:, None], vel[part].mean(axis=1), 0.0) if len(radius) else np.zeros((len(points), 3))
-    s_v = np.where(mine, sigma_v[part], 0.0) if len(radius) else zero
+    v, s_v = np.zeros((len(points), 3)), zero.copy()
+    v[mine], s_v[mine] = vel[owner[mine]].mean(axis=1), sigma_v[owner[mine]]
     points = points + v * age[:, None]
     return (
         np.concatenate([seg, np.repeat(points[:, None], 2, axis=1)]),

@@ -48,10 +48,9 @@ class CloudPoints:
         """The rigs whose latest cloud is at most ``max_age`` old."""
         return tuple(rig for rig, (t, _, _) in self.latest.items() if now - t <= self.max_age)
 
-    def points(self, now: float) -> tuple[np.ndarray, np.ndarray]:
-        """Every fresh rig's kept points ``(N, 3)`` and their age ``(N,)`` (s since captured)."""
-        fresh = [self.latest[rig] for rig in self.fresh(now)]
-        if not fresh:
+    def points(self, rigs: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The kept points ``(N, 3)`` of ``rigs`` (:meth:`fresh`) and each one's capture time ``(N,)``."""
+        if not rigs:
             return np.zeros((0, 3)), np.zeros(0)
-        age = [np.full(len(p), now - c) for _, c, p in fresh]
-        return np.concatenate([p for *_, p in fresh]), np.concatenate(age)
+        kept = [self.latest[rig] for rig in rigs]
+        return np.concatenate([p for *_, p in kept]), np.concatenate([np.full(len(p), c) for _, c, p in kept])

@@ -77,7 +77,7 @@ class ArmDriver:
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
         self.clouds: CloudPoints | None = None
         self.sces_kept = 0  # SCE messages kept (the unexplained cloud points are decided once per SCE or cloud)
-        self._owners: tuple[tuple, np.ndarray] = ((), np.zeros(0, int))  # (what they were decided on, owners)
+        self._cloud: tuple = ((),)  # (what it was decided on, points, their capture times, their owners)
         if params.ssm is not None:
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
             if params.ssm.clouds:
@@ -114,14 +114,15 @@ class ArmDriver:
             self.clouds.insert(b["rig"], b["points"], b["frame_stamp_ns"] * 1e-9, r.q, self.node.now())
 
     def cloud_points(self, seg: np.ndarray, grown: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The kept cloud points, their age and the envelope (``seg`` grown by ``grown``) each belongs to (−1: none,
-        decided once per SCE or cloud update: control runs faster than both)."""
+        """The fresh cloud points, their age and the envelope (``seg`` grown by ``grown``) each belongs to (−1: none;
+        gathered and decided once per SCE or cloud update: control runs faster than both)."""
         now = self.node.now()
         key = (self.sces_kept, self.clouds.inserted, self.clouds.fresh(now))
-        points, age = self.clouds.points(now)
-        if self._owners[0] != key:
-            self._owners = (key, point_owners(points, seg, grown + self.p.ssm.explained))
-        return points, age, self._owners[1]
+        if self._cloud[0] != key:
+            points, captured = self.clouds.points(key[2])
+            self._cloud = (key, points, captured, point_owners(points, seg, grown + self.p.ssm.explained))
+        _, points, captured, owners = self._cloud
+        return points, now - captured, owners
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -236,7 +237,8 @@ class ArmDriver:
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-            points = self.clouds.points(self.node.now())[0] if self.clouds is not None else np.zeros((0, 3))
+            fresh = self.clouds.fresh(self.node.now()) if self.clouds is not None else ()
+            points = self.clouds.points(fresh)[0] if fresh else np.zeros((0, 3))
             gap = min(separation(x, fields[0], caps), separation(points, np.zeros(len(points)), caps))  # all at v_h
             target = speed_scale(gap, speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
