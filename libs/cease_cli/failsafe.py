@@ -31,6 +31,8 @@ CELL = ("arm_driver/main", *TARGETS)
 # the CPE gate off (a CPE never exceeds 1): what is timed is the stop for a dead or hung service, and stops for the
 # operators' hands (the handover's, every few seconds) would leave too little motion to time it against
 NO_CPE_GATE = "[services.arm_driver.params.watchdog]\ncpe_threshold = 1.0\n"
+# each SIGKILL costs its service a restart, repeated ones too (a stop for another reason came first)
+RESTARTS = 20
 
 
 def register(kinds: argparse._SubParsersAction) -> None:
@@ -54,7 +56,7 @@ class CellUnderTest:
         port = free_port()
         self.cell = f"failsafe{port}"
         self.deploy = write_loopback_deploy(
-            folder, self.cell, port, list(CELL), duration=3600.0, scenario=scenario, extra=NO_CPE_GATE
+            folder, self.cell, port, list(CELL), 3600.0, scenario=scenario, extra=NO_CPE_GATE, max_restarts=RESTARTS
         )
         self.log_path = folder / "launch.log"
         self.log = open(self.log_path, "w")  # noqa: SIM115 - closed in close()
@@ -118,28 +120,34 @@ class CellUnderTest:
             raise RuntimeError(f"failsafe: expected one process for {service}, found {found}")
         return found[0]
 
-    def time_to_stop(self, service: str, sig: signal.Signals, attempts: int = 3) -> float:
-        """Signal ``service`` while the arm moves; ms until the stop event arrives. A hung one is continued. If the
-        watchdog had stopped the arm for another reason just before the signal (a late stream on a busy machine),
-        there is nothing to time: the arm is let move again and the signal repeated."""
+    def time_to_stop(self, service: str, sig: signal.Signals, attempts: int = 5) -> float:
+        """Signal ``service`` while the arm moves; ms until the arm driver's stop naming it arrives. A hung one is
+        continued. If the watchdog stopped the arm for another reason just before (a late stream on a busy
+        machine), there is nothing to time: the arm is let move again and the signal repeated (the cell's deploy
+        allows the restarts that costs)."""
+        missed = []  # why each attempt timed nothing, for the error
         for _ in range(attempts):
-            self.wait(self.moving, 120.0, f"the arm moving before {sig.name} of {service}")
-            pid = self.pid(service)
-            with self._lock:
-                before = len(self.events)
-                sent = time.time_ns()
+            while True:  # moving when the signal goes, by the events received so far
+                self.wait(self.moving, 120.0, f"the arm moving before {sig.name} of {service}")
+                pid = self.pid(service)  # (restarted after a kill)
+                with self._lock:
+                    if self.moving():
+                        before, sent = len(self.events), time.time_ns()
+                        break
             os.kill(pid, sig)
             try:
                 self.wait(lambda n=before: len(self.events) > n, 10.0, f"a stop after {service}")
             except TimeoutError:
-                continue  # stopped already when the signal went
+                missed.append("no event in 10 s")
+                continue
             finally:
                 if sig == signal.SIGSTOP:
                     os.kill(pid, signal.SIGCONT)
-            arrival, state, _ = self.events[before]
-            if state == "stop":
+            arrival, state, reason = self.events[before]
+            if state == "stop" and service in reason:
                 return (arrival - sent) * 1e-6
-        raise TimeoutError(f"failsafe: no stop timed for {sig.name} of {service} in {attempts} attempts")
+            missed.append(f"{state} first: {reason}")
+        raise TimeoutError(f"failsafe: no stop timed for {sig.name} of {service} in {attempts} attempts: {missed}")
 
     def close(self) -> None:
         from cease_runtime.loopback import stop_launcher

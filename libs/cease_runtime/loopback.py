@@ -29,10 +29,11 @@ def write_loopback_deploy(
     head: str = "sim",
     scenario: str = "exp2",
     extra: str = "",
+    max_restarts: int = 3,
 ) -> Path:
     """``folder/deploy.toml`` running ``services`` (``"name/instance"``) on one host whose router listens on
-    ``127.0.0.1:port``, with the TOML ``extra`` at its end (e.g. service parameters); ``folder/client.json5`` is a
-    client of it."""
+    ``127.0.0.1:port``, restarting a failed one ``max_restarts`` times, with the TOML ``extra`` at its end (e.g.
+    service parameters); ``folder/client.json5`` is a client of it."""
     for name, mode, side in (("router", "router", "listen"), ("client", "client", "connect")):
         conf = {
             "mode": mode,
@@ -52,7 +53,7 @@ def write_loopback_deploy(
     path.write_text(
         f'cell = "{cell}"\nscenario = "{scenario}"\npolicy = "cease"\nseed = 0\nout = "out"\n'
         f"duration = {duration}\n{rigs}"
-        f'[restart]\npolicy = "on-failure"\nmax_restarts = 3\nbackoff_s = 0.2\n'
+        f'[restart]\npolicy = "on-failure"\nmax_restarts = {max_restarts}\nbackoff_s = 0.2\n'
         f'[[hosts]]\nname = "localhost"\nrouter = "router.json5"\nsession = "client.json5"\n'
         f"services = [\n{listed}\n]\n{extra}"
     )
