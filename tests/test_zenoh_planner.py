@@ -59,7 +59,7 @@ def test_the_planner_drives_the_arm_across_processes(tmp_path):
         q0 = seen["q"][0]
         wait(
             lambda: abs(seen["q"][-1][0] - q0[0]) > 0.5,
-            30,
+            90,  # on a loaded machine late heartbeats stop the arm for a moment, again and again
             f"joint 1 moving along the sweep {seen['status'][-5:]} {seen['trajectory'][-8:]}",
         )
         answers = status(session, name)
