@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from . import arm_bench, failsafe, perception_bench, pipeline_bench, ros2_bench, sim_bench
+from . import arm_bench, failsafe, perception_bench, pipeline_bench, ros2_bench, sim_bench, ssm_bench
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ros2_bench.register(kinds)
     perception_bench.register(kinds)
     sim_bench.register(kinds)
+    ssm_bench.register(kinds)
 
 
 def run_coos(args: argparse.Namespace) -> int:

@@ -140,6 +140,19 @@ def nearest_on_capsules(points, caps):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def nearest_capsule(points, caps):  # pragma: no cover - compiled
+    """For each point ``(M, 3)``, the clearance to the capsule ``(C, 7)`` of nearest surface and its index (the
+    first on ties, as ``np.argmin``; −1 with no capsules)."""
+    gap, index = np.full(points.shape[0], np.inf), np.full(points.shape[0], -1)
+    for i in range(points.shape[0]):
+        for c in range(caps.shape[0]):
+            d = _point_segment(points[i, 0], points[i, 1], points[i, 2], caps[c])[0] - caps[c, 6]
+            if d < gap[i]:
+                gap[i], index[i] = d, c
+    return gap, index
+
+
+@numba.njit(cache=True)
 def first_per_voxel(points, voxel):  # pragma: no cover - compiled
     """geometry.first_per_voxel: indices (ascending) of the first point ``(M, 3)`` in each ``voxel`` cube, by an
     open-addressing table of the packed voxel keys."""

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import capsule_clearance, point_segment_distance
-from .scene_kernels import segment_clearance
+from .geometry import capsule_clearance
+from .scene_kernels import nearest_capsule, segment_clearance, step_clearance
 
 
 @dataclass(frozen=True)
@@ -78,37 +78,33 @@ def point_owners(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.
     ``(K,)`` —, the nearest when in several, −1 when in none. A part's points move with the part; ISO/TS 15066
     §5.5.4 keeps the protective separation (eq. 1) from a point no part accounts for at the default ``v_h``, its
     speed not being monitored."""
-    points = np.asarray(points, float).reshape(-1, 3)
+    points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
     if len(seg) == 0 or len(points) == 0:
         return np.full(len(points), -1)
-    seg = np.asarray(seg, float)
-    dist, _ = point_segment_distance(points[:, None], seg[None, :, 0], seg[None, :, 1])
-    gap = dist - np.asarray(radius, float)[None]
-    nearest = np.argmin(gap, axis=1)
-    return np.where(gap[np.arange(len(points)), nearest] <= 0.0, nearest, -1)
+    envelopes = np.concatenate([np.asarray(seg, float).reshape(-1, 6), np.asarray(radius, float)[:, None]], axis=1)
+    gap, nearest = nearest_capsule(points, envelopes)  # the envelopes as capsules, compiled
+    return np.where(gap <= 0.0, nearest, -1)
 
 
 def with_cloud_points(
     envelopes: tuple[np.ndarray, ...], points: np.ndarray, age: np.ndarray, owner: np.ndarray, v_h: float
-) -> tuple[np.ndarray, ...]:
-    """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points
-    appended as envelopes of their own, and which envelopes are unmonitored: a point of a part (``owner`` ≥ 0, from
-    :func:`point_owners`) moved on at the part's speed for its ``age`` (s since capture), the part's speed deviation,
-    no position deviation (measured); any other a sphere grown by ``v_h · age`` (how far an object at ``v_h`` may
-    have come since), to be kept from at ``v_h``."""
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
+    """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points of a
+    part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moved on at the part's
+    speed for their ``age`` (s since capture), the part's speed deviation, no position deviation (measured) —, and
+    the others apart, unmonitored: spheres (centres ``(M, 3)``, radii ``v_h · age``: how far an object at ``v_h``
+    may have come since) to be kept from at ``v_h`` (:func:`directed_step`)."""
     seg, vel, radius, sigma_x, sigma_v = envelopes
-    mine, zero = owner >= 0, np.zeros(len(points))
-    v, s_v = np.zeros((len(points), 3)), zero.copy()
-    v[mine], s_v[mine] = vel[owner[mine]].mean(axis=1), sigma_v[owner[mine]]
-    points = points + v * age[:, None]
+    mine = owner >= 0
+    v, zero = vel[owner[mine]].mean(axis=1), np.zeros(int(mine.sum()))
+    moved = points[mine] + v * age[mine, None]
     return (
-        np.concatenate([seg, np.repeat(points[:, None], 2, axis=1)]),
+        np.concatenate([seg, np.repeat(moved[:, None], 2, axis=1)]),
         np.concatenate([vel, np.repeat(v[:, None], 2, axis=1)]),
-        np.concatenate([radius, np.where(mine, 0.0, v_h * age)]),
+        np.concatenate([radius, zero]),
         np.concatenate([sigma_x, zero]),
-        np.concatenate([sigma_v, s_v]),
-        np.concatenate([np.zeros(len(radius), bool), ~mine]),
-    )
+        np.concatenate([sigma_v, sigma_v[owner[mine]]]),
+    ), (points[~mine], v_h * age[~mine])
 
 
 def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:
@@ -152,7 +148,19 @@ def directed_speeds(
     seg, vel = np.asarray(seg, float), np.asarray(vel, float)
     ends = np.stack([seg, seg + vel * dt, seg])  # now; the part moved; the arm moved — in one compiled call
     d, d_h, d_r = segment_clearance(ends, np.ascontiguousarray(np.stack([caps, caps, caps_next]), dtype=float))
-    return d, np.maximum((d - d_h) / dt, 0.0), np.maximum((d - d_r) / dt, 0.0)
+    return d, _closing(d, d_h, dt), _closing(d, d_r, dt)
+
+
+def arm_closing(points: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
+    """:func:`directed_speeds` of still points ``(M, 3)`` without their own motion: clearance and the arm's speed
+    toward each."""
+    points = np.asarray(points, float).reshape(-1, 3)  # the point kernel: a zero-length segment's distances
+    d, d_r = step_clearance(np.stack([points, points]), np.ascontiguousarray(np.stack([caps, caps_next]), dtype=float))
+    return d, _closing(d, d_r, dt)
+
+
+def _closing(d: np.ndarray, d_next: np.ndarray, dt: float) -> np.ndarray:
+    return np.maximum((d - d_next) / dt, 0.0)
 
 
 def directed_scale(
@@ -168,3 +176,32 @@ def directed_scale(
     allowed = np.maximum(room, 0.0) / (p.t_r + 0.5 * t_s)
     scale = np.where(np.asarray(v_r) > 1e-9, allowed / np.maximum(v_r, 1e-9), 1.0)
     return float(np.min(np.where(room <= 0.0, 0.0, np.minimum(scale, 1.0))))
+
+
+def directed_step(
+    envelopes: tuple[np.ndarray, ...],
+    unmonitored: tuple[np.ndarray, np.ndarray],
+    caps: np.ndarray,
+    caps_next: np.ndarray,
+    dt: float,
+    t_s: float,
+    p: SsmParams,
+) -> float:
+    """The directed form's speed scale (:func:`directed_scale`) over the envelopes ``(seg, vel, radius, sigma_x,
+    sigma_v)`` and the ``unmonitored`` spheres ``(centres, radii)`` of :func:`with_cloud_points` — coming at
+    ``v_unknown`` whatever they did, so only their clearance and the arm's speed toward them are computed — the arm
+    moving ``caps`` → ``caps_next`` in ``dt`` and stopping in ``t_s``."""
+    seg, vel, radius, sigma_x, sigma_v = envelopes
+    d, v_h, v_r = directed_speeds(seg, vel, caps, caps_next, dt)
+    centres, radii = unmonitored
+    d_u, v_r_u = arm_closing(centres, caps, caps_next, dt)
+    zero = np.zeros(len(centres))
+    return directed_scale(
+        np.concatenate([d - radius, d_u - radii]),
+        np.concatenate([v_h, np.full(len(centres), p.v_unknown)]),
+        np.concatenate([v_r, v_r_u]),
+        np.concatenate([sigma_x, zero]),
+        np.concatenate([sigma_v, zero]),
+        t_s,
+        p,
+    )

@@ -20,8 +20,7 @@ import numpy as np
 from cease_model.arm import ArmModel
 from cease_model.ssm import (
     SsmParams,
-    directed_scale,
-    directed_speeds,
+    directed_step,
     limb_envelopes,
     point_owners,
     separation,
@@ -226,14 +225,11 @@ class ArmDriver:
             seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
                 ids, x, v, tuple(fields), self.p.limbs, self.p.extents
             )
-            unmonitored = np.zeros(len(radius), bool)
+            envelopes, unmonitored = (seg, vel, radius, sigma_x, sigma_v), (np.zeros((0, 3)), np.zeros(0))
             if self.clouds is not None:
                 cloud = self.cloud_points(seg, radius + p.k_sigma * sigma_x)
-                envelopes = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), *cloud, p.v_unknown)
-                seg, vel, radius, sigma_x, sigma_v, unmonitored = envelopes
-            d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, dt)
-            v_h[unmonitored] = p.v_unknown
-            target = directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
+                envelopes, unmonitored = with_cloud_points(envelopes, *cloud, p.v_unknown)
+            target = directed_step(envelopes, unmonitored, caps, ahead, dt, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt

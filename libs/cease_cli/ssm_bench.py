@@ -1,0 +1,149 @@
+"""``cease bench ssm``: the arm driver's 100 Hz speed and separation monitoring step (directed form) with the depth
+points of ``SsmParams.clouds`` — ms per step for clouds of N points, and ms to decide which part owns each point
+(once per cloud or SCE message). In a source tree the step as it was before (``tests/ssm_reference.py``: every
+point an envelope of one list, the owners in numpy) is timed in the same run on the same inputs in alternating
+order, and the scales and owners compared.
+
+The scene: the arm sweeping joint 1 at up to 1 rad/s; two standing people as the surfaces of 0.4 × 0.3 × 1.7 m boxes
+0.5 m and 1.2 m in front of the base, five tracked parts of the nearer one, each cloud point captured 50 ms ago."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DT = 0.01
+PARTS = np.array([[0.5, 0.0, 1.3], [0.45, 0.25, 1.0], [0.4, 0.3, 0.8], [0.45, -0.25, 1.0], [0.5, 0.0, 0.5]])
+
+
+def register(kinds: argparse._SubParsersAction) -> None:
+    bench = kinds.add_parser(
+        "ssm", help="the arm driver's SSM step with N cloud points: ms, and against the step before"
+    )
+    bench.add_argument("--points", default="0,1000,3000,10000", help="comma-separated cloud sizes")
+    bench.add_argument("--steps", type=int, default=300, help="timed 10 ms steps per size (default 300)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.set_defaults(run=run_ssm)
+
+
+def people_cloud(n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points on the surfaces of two upright 0.4 × 0.3 × 1.7 m boxes, 0.5 m and 1.2 m in front of the base."""
+    half = np.array([0.15, 0.2, 0.85])
+    centres = np.array([[0.5 + 0.15, 0.0, 0.85], [1.2 + 0.15, 0.3, 0.85]])
+    p = rng.uniform(-1, 1, (n, 3))
+    face = rng.integers(0, 3, n)
+    p[np.arange(n), face] = np.sign(p[np.arange(n), face])  # onto a face
+    return centres[rng.integers(0, 2, n)] + p * half
+
+
+def reference() -> Any:
+    """``tests/ssm_reference.py`` when run from a source tree, else None."""
+    path = Path(__file__).resolve().parents[2] / "tests" / "ssm_reference.py"
+    if not path.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location("ssm_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def timed(forms: dict[str, Any], times: dict[str, list[float]], k: int) -> dict[str, Any]:
+    """Each of ``forms`` (callables) run once, in alternating order by ``k``; their results."""
+    out = {}
+    for name in forms if k % 2 else reversed(forms):
+        t0 = time.perf_counter()
+        out[name] = forms[name]()
+        times[name].append(time.perf_counter() - t0)
+    return out
+
+
+def shipped(
+    envelopes: tuple[np.ndarray, ...],
+    points: np.ndarray,
+    age: np.ndarray,
+    owner: np.ndarray,
+    caps: np.ndarray,
+    ahead: np.ndarray,
+    t_s: float,
+    p: Any,
+) -> float:
+    """The arm driver's step: the cloud's envelopes, then the directed scale."""
+    from cease_model.ssm import directed_step, with_cloud_points
+
+    return directed_step(*with_cloud_points(envelopes, points, age, owner, p.v_unknown), caps, ahead, DT, t_s, p)
+
+
+def run_ssm(args: argparse.Namespace) -> int:
+    from cease_model.arm import load_jaka_zu7
+    from cease_model.ssm import SsmParams, point_owners
+
+    from .perception_bench import percentiles
+
+    arm, p, rng, ref = (
+        load_jaka_zu7(),
+        SsmParams(directed=True, clouds=True),
+        np.random.default_rng(args.seed),
+        reference(),
+    )
+    start = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+    seg = np.repeat(PARTS[:, None], 2, axis=1)
+    vel = np.repeat(rng.uniform(-0.3, 0.3, (5, 1, 3)), 2, axis=1)
+    envelopes = (seg, vel, np.full(5, 0.1), np.full(5, 0.03), np.full(5, 0.1))
+    grown = envelopes[2] + p.k_sigma * envelopes[3] + p.explained
+    out: dict[str, Any] = {}
+    for n in [0, *(int(s) for s in args.points.split(",") if s.strip())]:  # the first size warms the kernels up
+        points, age = people_cloud(n, rng), np.full(n, 0.05)
+        owners = {"shipped": partial(point_owners, points, seg, grown)}
+        if ref is not None:
+            owners["reference"] = partial(ref.point_owners, points, seg, grown)
+        owner_times: dict[str, list[float]] = {k: [] for k in owners}
+        owner = [timed(owners, owner_times, k) for k in range(10)][-1]
+        same_owners = all(np.array_equal(owner["shipped"], o) for o in owner.values())
+        owner = owner["shipped"]
+        times: dict[str, list[float]] = {k: [] for k in owners}
+        differ = limited = 0
+        for k in range(args.steps):
+            q = start + np.array([0.8 * np.sin(k * DT * 1.25), 0, 0, 0, 0, 0])
+            qd = np.array([1.0 * np.cos(k * DT * 1.25), 0, 0, 0, 0, 0])
+            caps, ahead = arm.capsules_at(q), arm.capsules_at(q + qd * DT)
+            t_s = p.onset + float(np.max(np.abs(qd)) / 4.0)
+            forms = {"shipped": partial(shipped, envelopes, points, age, owner, caps, ahead, t_s, p)}
+            if ref is not None:
+                forms["reference"] = partial(ref.step, envelopes, points, age, owner, caps, ahead, DT, t_s, p)
+            scales = timed(forms, times, k)
+            differ += len(set(scales.values())) > 1
+            limited += scales["shipped"] < 1.0
+        out[str(n)] = {
+            "owned": int((owner >= 0).sum()),
+            **{f"{form}_step_ms": percentiles(t) for form, t in times.items()},
+            **{f"{form}_owners_ms": percentiles(t) for form, t in owner_times.items()},
+            "steps_limited": limited,
+            "scales_differing": differ,
+            "owners_same": same_owners,
+        }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"SSM step with cloud points, {args.steps} steps per size (ms p50 / p99; reference: the step before)")
+    for n, f in out.items():
+        line = f"  {n:>6s} points ({f['owned']:5d} a part's): step {_pair(f, 'shipped_step_ms')}"
+        if ref is not None:
+            line += f", reference {_pair(f, 'reference_step_ms')}; owners {_pair(f, 'shipped_owners_ms')}"
+            line += f", reference {_pair(f, 'reference_owners_ms')}; scales differing {f['scales_differing']}"
+            line += f", owners the same: {f['owners_same']}"
+        print(line + f"; speed limited in {f['steps_limited']} steps")
+    return 0
+
+
+def _pair(figures: dict[str, Any], key: str) -> str:
+    return f"{figures[key]['p50']:.3f} / {figures[key]['p99']:.3f}"
