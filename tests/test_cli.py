@@ -22,8 +22,20 @@ def test_bench_coos_prints_json_figures():
     assert 0 < figures["median_ms"] <= figures["p99_ms"]
 
 
+def test_bench_ssm_times_the_step_against_the_step_before(capsys):
+    assert main(["bench", "ssm", "--points", "600", "--steps", "6", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)["600"]
+    assert figures["owners_same"] and figures["scales_differing"] == 0  # the same decisions, to the last bit
+    assert 0 < figures["owned"] < 600  # points of the tracked person's parts and of no one's
+    assert (
+        figures["shipped_step_ms"]["p99"] >= figures["shipped_step_ms"]["p50"] >= 0 and "reference_step_ms" in figures
+    )
+
+
 def test_bad_arguments_get_a_clear_error(capsys):
     assert main(["bench", "coos", "--cycles", "0"]) == 2
     assert "--cycles" in capsys.readouterr().err
+    assert main(["bench", "ssm", "--points", "100,-1"]) == 2
+    assert "--points" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["bench", "nothing"])

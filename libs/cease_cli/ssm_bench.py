@@ -89,6 +89,9 @@ def run_ssm(args: argparse.Namespace) -> int:
 
     from .perception_bench import percentiles
 
+    sizes = [int(v) for v in args.points.split(",") if v.strip()]
+    if args.steps < 1 or min(sizes, default=-1) < 0:
+        raise ValueError(f"--steps/--points: need ≥ 1 step and sizes ≥ 0, got {args.steps}, {args.points!r}")
     arm, p, rng, ref = (
         load_jaka_zu7(),
         SsmParams(directed=True, clouds=True),
@@ -101,7 +104,7 @@ def run_ssm(args: argparse.Namespace) -> int:
     envelopes = (seg, vel, np.full(5, 0.1), np.full(5, 0.03), np.full(5, 0.1))
     grown = envelopes[2] + p.k_sigma * envelopes[3] + p.explained
     out: dict[str, Any] = {}
-    for n in [0, *(int(s) for s in args.points.split(",") if s.strip())]:  # the first size warms the kernels up
+    for n in [0, *sizes]:  # the first size warms the kernels up
         points, age = people_cloud(n, rng), np.full(n, 0.05)
         owners = {"shipped": partial(point_owners, points, seg, grown)}
         if ref is not None:
