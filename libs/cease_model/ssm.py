@@ -194,6 +194,8 @@ def directed_step(
     seg, vel, radius, sigma_x, sigma_v = envelopes
     d, v_h, v_r = directed_speeds(seg, vel, caps, caps_next, dt)
     centres, radii = unmonitored
+    if not len(centres):  # no clouds: the SCEs alone
+        return directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
     d_u, v_r_u = arm_closing(centres, caps, caps_next, dt)
     zero = np.zeros(len(centres))
     return directed_scale(
