@@ -56,7 +56,14 @@ class CellUnderTest:
         port = free_port()
         self.cell = f"failsafe{port}"
         self.deploy = write_loopback_deploy(
-            folder, self.cell, port, list(CELL), 3600.0, scenario=scenario, extra=NO_CPE_GATE, max_restarts=RESTARTS
+            folder,
+            self.cell,
+            port,
+            list(CELL),
+            duration=3600.0,
+            scenario=scenario,
+            extra=NO_CPE_GATE,
+            max_restarts=RESTARTS,
         )
         self.log_path = folder / "launch.log"
         self.log = open(self.log_path, "w")  # noqa: SIM115 - closed in close()

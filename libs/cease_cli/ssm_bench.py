@@ -10,12 +10,9 @@ The scene: the arm sweeping joint 1 at up to 1 rad/s; two standing people as the
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
-import sys
 import time
 from functools import partial
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,18 +40,6 @@ def people_cloud(n: int, rng: np.random.Generator) -> np.ndarray:
     face = rng.integers(0, 3, n)
     p[np.arange(n), face] = np.sign(p[np.arange(n), face])  # onto a face
     return centres[rng.integers(0, 2, n)] + p * half
-
-
-def reference() -> Any:
-    """``tests/ssm_reference.py`` when run from a source tree, else None."""
-    path = Path(__file__).resolve().parents[2] / "tests" / "ssm_reference.py"
-    if not path.is_file():
-        return None
-    spec = importlib.util.spec_from_file_location("ssm_reference", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def timed(forms: dict[str, Any], times: dict[str, list[float]], k: int) -> dict[str, Any]:
@@ -87,6 +72,7 @@ def run_ssm(args: argparse.Namespace) -> int:
     from cease_model.arm import load_jaka_zu7
     from cease_model.ssm import SsmParams, point_owners
 
+    from .bench import source_tree_module
     from .perception_bench import percentiles
 
     sizes = [int(v) for v in args.points.split(",") if v.strip()]
@@ -96,7 +82,7 @@ def run_ssm(args: argparse.Namespace) -> int:
         load_jaka_zu7(),
         SsmParams(directed=True, clouds=True),
         np.random.default_rng(args.seed),
-        reference(),
+        source_tree_module("ssm_reference"),
     )
     start = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
     seg = np.repeat(PARTS[:, None], 2, axis=1)
