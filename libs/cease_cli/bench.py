@@ -3,12 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
-import sys
 import time
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
@@ -40,24 +36,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     ssm_bench.register(kinds)
 
 
-def source_tree_module(name: str) -> ModuleType | None:
-    """``tests/<name>.py`` (a frozen reference implementation) when run from a source tree, else None."""
-    path = Path(__file__).resolve().parents[2] / "tests" / f"{name}.py"
-    if not path.is_file():
-        return None
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
-
-
 def run_coos(args: argparse.Namespace) -> int:
     """COOS cycles on the bench scenes. In a source tree, today's implementation as frozen before issue 16
     (``tests/coos_reference.py``) is timed in the same run, cycle by cycle in alternating order, on the same inputs:
     both figures, the speed-up, and whether every plan was the same."""
     from cease_model.bench_scene import coos_bench_input
     from cease_model.cell import default_coos
+
+    from .references import source_tree_module
 
     if args.cycles < 1 or args.warmup < 0:
         raise ValueError(f"--cycles/--warmup: need ≥ 1 and ≥ 0, got {args.cycles}, {args.warmup}")

@@ -72,8 +72,8 @@ def run_ssm(args: argparse.Namespace) -> int:
     from cease_model.arm import load_jaka_zu7
     from cease_model.ssm import SsmParams, point_owners
 
-    from .bench import source_tree_module
     from .perception_bench import percentiles
+    from .references import source_tree_module
 
     sizes = [int(v) for v in args.points.split(",") if v.strip()]
     if args.steps < 1 or min(sizes, default=-1) < 0:
