@@ -56,17 +56,22 @@ def test_isolated_points_are_noise():
     np.testing.assert_array_equal(isolated_points(noise, 0.05, 3), [True, True])
 
 
-def _scales(point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None) -> list[float]:
+def _scales(
+    point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None, off: float = 0.0, sigma=0.01
+) -> list[float]:
     """The driver's speed scale while the arm sweeps past ``point``, seen in every cloud (and tracked as a still
-    part when ``tracked``)."""
+    part when ``tracked``, ``off`` m above it with position deviation ``sigma``)."""
     bus = LockstepTransport()
     extra = {} if boxes is None else {"boxes": boxes}
     driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=params, **extra))
     tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
     camera = Node(bus, "t", "perception", "left")
     n = 1 if tracked else 0
-    sces = {"ids": np.zeros(n, np.int32), **{k: np.zeros((n, 3)) for k in "ovw"}, "x": np.tile(point, (n, 1))}
-    sces |= {"cov": np.tile(1e-4 * np.eye(3), (n, 4, 1, 1)), "u": np.ones(n), "radius": np.full(n, 0.05)}
+    track = point + np.array([0.0, 0.0, off])
+    sces = {"ids": np.zeros(n, np.int32), **{k: np.zeros((n, 3)) for k in "ovw"}, "x": np.tile(track, (n, 1))}
+    cov = np.tile(1e-4 * np.eye(3), (n, 4, 1, 1))
+    cov[:, 0] = sigma**2 * np.eye(3)
+    sces |= {"cov": cov, "u": np.ones(n), "radius": np.full(n, 0.05)}
     sces |= {"cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
     bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
     cloud = {"rig": "left", "points": (point + BLOB).astype(np.float32)}
@@ -88,6 +93,13 @@ def test_a_still_tracked_part_hardly_slows_the_arm_but_the_same_object_untracked
     assert min(_scales(POINT, P, tracked=True)) > 0.8  # its points are the part's, at rest
     assert min(_scales(POINT, P, tracked=False)) < 0.5  # unmonitored: it could come at v_h
     assert min(_scales(POINT, replace(P, clouds=False), tracked=False)) == 1.0  # without clouds: not seen at all
+
+
+def test_a_point_only_the_uncertainty_of_a_track_reaches_is_its_own_only_with_own_sigma():
+    """20 cm from a track with σ 10 cm: beyond its radius (5 cm) + explained (10 cm), within its 2 σ growth."""
+    owned = _scales(POINT, P, tracked=True, off=0.2, sigma=0.1)
+    unowned = _scales(POINT, replace(P, own_sigma=0.0), tracked=True, off=0.2, sigma=0.1)
+    assert min(unowned) < 0.5 < min(owned)
 
 
 def test_the_standard_form_keeps_its_distance_from_unexplained_points_too():

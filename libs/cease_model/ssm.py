@@ -44,7 +44,8 @@ class SsmParams:
     v_max: float = 2.0  # m/s: the fastest a hand moves (EN ISO 13855), where the speed-up ends
     k_sigma: float = 2.0  # standard deviations of the tracked position and speed added to them (directed form)
     clouds: bool = False  # also keep the separation from the cloud points (a part's moving with it, others at v_h)
-    explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by k_sigma σ) belongs to that part
+    explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by own_sigma k_sigma σ) is that part's
+    own_sigma: float = 1.0  # share of an envelope's k_sigma σ_x growth that still makes a cloud point the part's
     v_unknown: float = 1.6  # m/s: how fast a cloud point no part explains is taken to come (the standard's v_h)
 
 

@@ -227,7 +227,7 @@ class ArmDriver:
             )
             envelopes, unmonitored = (seg, vel, radius, sigma_x, sigma_v), (np.zeros((0, 3)), np.zeros(0))
             if self.clouds is not None:
-                cloud = self.cloud_points(seg, radius + p.k_sigma * sigma_x)
+                cloud = self.cloud_points(seg, radius + p.own_sigma * p.k_sigma * sigma_x)
                 envelopes, unmonitored = with_cloud_points(envelopes, *cloud, p.v_unknown)
             target = directed_step(envelopes, unmonitored, caps, ahead, dt, t_s, p)
         else:
