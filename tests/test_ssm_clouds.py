@@ -36,15 +36,21 @@ def test_a_parts_points_move_with_it_and_an_unmonitored_point_grows_by_v_h():
     seg, vel = np.zeros((1, 2, 3)), np.tile([1.0, 0.0, 0.0], (1, 2, 1))
     envelopes = (seg, vel, np.array([0.05]), np.array([0.01]), np.array([0.2]))
     points, age = np.array([[0.1, 0.0, 0.0], [1.0, 1.0, 1.0]]), np.array([0.1, 0.1])
-    (seg2, vel2, radius, s_x, s_v), (centres, radii) = with_cloud_points(envelopes, points, age, np.array([0, -1]), 1.6)
+    cloud = with_cloud_points(envelopes, points, -age, np.array([0, -1]), 1.6)  # captured age before 0
+    (seg2, vel2, radius, s_x, s_v), (centres, radii) = cloud.at(0.0)
     np.testing.assert_allclose(seg2[1:, 0], [[0.2, 0.0, 0.0]])  # 0.1 s at 1 m/s: 0.1 m on
     np.testing.assert_allclose(vel2[1:, 0], [[1.0, 0.0, 0.0]])
-    np.testing.assert_allclose(radius, [0.05, 0.0]) and np.testing.assert_allclose(s_x, [0.01, 0.0])
+    np.testing.assert_allclose(radius, [0.05, 0.0])
+    np.testing.assert_allclose(s_x, [0.01, 0.0])
     np.testing.assert_allclose(s_v, [0.2, 0.2])
-    np.testing.assert_allclose(centres, [[1.0, 1.0, 1.0]]) and np.testing.assert_allclose(radii, [0.16])  # may
-    # have come 0.16 m
-    alone = with_cloud_points(tuple(e[:0] for e in envelopes), points, age, np.array([-1, -1]), 1.6)
+    np.testing.assert_allclose(centres, [[1.0, 1.0, 1.0]])
+    np.testing.assert_allclose(radii, [0.16])  # may have come 0.16 m
+    alone = with_cloud_points(tuple(e[:0] for e in envelopes), points, -age, np.array([-1, -1]), 1.6).at(0.0)
     assert len(alone[0][0]) == 0 and len(alone[1][0]) == 2
+    later = cloud.at(0.1)  # 0.1 s on: the part's point 0.1 m further, the unmonitored sphere 0.16 m larger
+    np.testing.assert_allclose(later[0][0][1:, 0], [[0.3, 0.0, 0.0]])
+    np.testing.assert_allclose(later[1][1], [0.32])
+    np.testing.assert_array_equal(cloud.at(0.0)[0][0], seg2)  # taking it later changes nothing decided
 
 
 BLOB = np.stack(np.meshgrid([-0.02, 0, 0.02], [-0.02, 0, 0.02], [0, 0.02]), axis=-1).reshape(-1, 3)  # 2 cm voxels
@@ -128,7 +134,7 @@ def test_clouds_are_forgotten_when_old_and_their_age_is_bounded():
 
 
 def test_the_directed_step_is_the_step_with_every_point_an_envelope():
-    """``with_cloud_points`` + ``directed_step`` (the unmonitored points apart, their own motion not computed) and
+    """``with_cloud_points(…).at`` + ``directed_step`` (the unmonitored points apart, their own motion not computed) and
     the compiled ``point_owners`` give, to the last bit, the scale and owners of the step before them
     (``ssm_reference``: every point one more envelope) — random scenes: the arm anywhere, its joints at up to
     3 rad/s; parts and cloud points within 2 m, at up to 2 m/s."""
@@ -146,7 +152,7 @@ def test_the_directed_step_is_the_step_with_every_point_an_envelope():
         age, t_s = rng.uniform(0, 0.5, len(points)), float(rng.uniform(0.05, 0.5))
         owner = point_owners(points, seg, envelopes[2] + 0.1)
         np.testing.assert_array_equal(owner, ssm_reference.point_owners(points, seg, envelopes[2] + 0.1))
-        cloud = with_cloud_points(envelopes, points, age, owner, P.v_unknown)
+        cloud = with_cloud_points(envelopes, points, -age, owner, P.v_unknown).at(0.0)  # captured age before 0
         scale = directed_step(*cloud, caps, ahead, dt, t_s, P)
         assert scale == ssm_reference.step(envelopes, points, age, owner, caps, ahead, dt, t_s, P)
         seen.add("stop" if scale == 0 else "slow" if scale < 1 else "free")

@@ -1,6 +1,6 @@
 """``cease bench ssm``: the arm driver's 100 Hz speed and separation monitoring step (directed form) with the depth
-points of ``SsmParams.clouds`` — ms per step for clouds of N points, and ms to decide which part owns each point
-(once per cloud or SCE message). In a source tree the step as it was before (``tests/ssm_reference.py``: every
+points of ``SsmParams.clouds`` — ms per step for clouds of N points, and ms per cloud or SCE message (which part owns
+each point, the step's envelopes). In a source tree the step as it was before (``tests/ssm_reference.py``: every
 point an envelope of one list, the owners in numpy) is timed in the same run on the same inputs in alternating
 order, and the scales and owners compared.
 
@@ -52,25 +52,29 @@ def timed(forms: dict[str, Any], times: dict[str, list[float]], k: int) -> dict[
     return out
 
 
-def shipped(
-    envelopes: tuple[np.ndarray, ...],
-    points: np.ndarray,
-    age: np.ndarray,
-    owner: np.ndarray,
-    caps: np.ndarray,
-    ahead: np.ndarray,
-    t_s: float,
-    p: Any,
-) -> float:
-    """The arm driver's step: the cloud's envelopes, then the directed scale."""
-    from cease_model.ssm import directed_step, with_cloud_points
+def decide(envelopes: tuple[np.ndarray, ...], points: np.ndarray, captured: np.ndarray, grown: np.ndarray, p: Any):
+    """The arm driver's work per cloud or SCE message: each point's owner, the envelopes of the step."""
+    from cease_model.ssm import point_owners, with_cloud_points
 
-    return directed_step(*with_cloud_points(envelopes, points, age, owner, p.v_unknown), caps, ahead, DT, t_s, p)
+    owner = point_owners(points, envelopes[0], grown)
+    return owner, with_cloud_points(envelopes, points, captured, owner, p.v_unknown)
+
+
+def owners_only(point_owners: Any, points: np.ndarray, seg: np.ndarray, grown: np.ndarray) -> tuple[Any, None]:
+    """The step before's work per cloud: the owners alone (it built the envelopes every step)."""
+    return point_owners(points, seg, grown), None
+
+
+def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
+    """The arm driver's step: the cloud's envelopes now (the points captured ``age`` before 0), the directed scale."""
+    from cease_model.ssm import directed_step
+
+    return directed_step(*cloud.at(0.0), caps, ahead, DT, t_s, p)
 
 
 def run_ssm(args: argparse.Namespace) -> int:
     from cease_model.arm import load_jaka_zu7
-    from cease_model.ssm import SsmParams, point_owners
+    from cease_model.ssm import SsmParams
 
     from .perception_bench import percentiles
     from .references import source_tree_module
@@ -92,21 +96,21 @@ def run_ssm(args: argparse.Namespace) -> int:
     out: dict[str, Any] = {}
     for n in [0, *sizes]:  # the first size warms the kernels up
         points, age = people_cloud(n, rng), np.full(n, 0.05)
-        owners = {"shipped": partial(point_owners, points, seg, grown)}
+        clouds = {"shipped": partial(decide, envelopes, points, -age, grown, p)}
         if ref is not None:
-            owners["reference"] = partial(ref.point_owners, points, seg, grown)
-        owner_times: dict[str, list[float]] = {k: [] for k in owners}
-        owner = [timed(owners, owner_times, k) for k in range(10)][-1]
-        same_owners = all(np.array_equal(owner["shipped"], o) for o in owner.values())
-        owner = owner["shipped"]
-        times: dict[str, list[float]] = {k: [] for k in owners}
+            clouds["reference"] = partial(owners_only, ref.point_owners, points, seg, grown)
+        cloud_times: dict[str, list[float]] = {k: [] for k in clouds}
+        decided = [timed(clouds, cloud_times, k) for k in range(10)][-1]
+        owner, cloud = decided["shipped"]
+        same_owners = all(np.array_equal(owner, o) for o, _ in decided.values())
+        times: dict[str, list[float]] = {k: [] for k in clouds}
         differ = limited = 0
         for k in range(args.steps):
             q = start + np.array([0.8 * np.sin(k * DT * 1.25), 0, 0, 0, 0, 0])
             qd = np.array([1.0 * np.cos(k * DT * 1.25), 0, 0, 0, 0, 0])
             caps, ahead = arm.capsules_at(q), arm.capsules_at(q + qd * DT)
             t_s = p.onset + float(np.max(np.abs(qd)) / 4.0)
-            forms = {"shipped": partial(shipped, envelopes, points, age, owner, caps, ahead, t_s, p)}
+            forms = {"shipped": partial(shipped, cloud, caps, ahead, t_s, p)}
             if ref is not None:
                 forms["reference"] = partial(ref.step, envelopes, points, age, owner, caps, ahead, DT, t_s, p)
             scales = timed(forms, times, k)
@@ -115,7 +119,7 @@ def run_ssm(args: argparse.Namespace) -> int:
         out[str(n)] = {
             "owned": int((owner >= 0).sum()),
             **{f"{form}_step_ms": percentiles(t) for form, t in times.items()},
-            **{f"{form}_owners_ms": percentiles(t) for form, t in owner_times.items()},
+            **{f"{form}_cloud_ms": percentiles(t) for form, t in cloud_times.items()},
             "steps_limited": limited,
             "scales_differing": differ,
             "owners_same": same_owners,
@@ -127,8 +131,8 @@ def run_ssm(args: argparse.Namespace) -> int:
     for n, f in out.items():
         line = f"  {n:>6s} points ({f['owned']:5d} a part's): step {_pair(f, 'shipped_step_ms')}"
         if ref is not None:
-            line += f", reference {_pair(f, 'reference_step_ms')}; owners {_pair(f, 'shipped_owners_ms')}"
-            line += f", reference {_pair(f, 'reference_owners_ms')}; scales differing {f['scales_differing']}"
+            line += f", reference {_pair(f, 'reference_step_ms')}; per cloud {_pair(f, 'shipped_cloud_ms')}"
+            line += f", reference {_pair(f, 'reference_cloud_ms')}; scales differing {f['scales_differing']}"
             line += f", owners the same: {f['owners_same']}"
         print(line + f"; speed limited in {f['steps_limited']} steps")
     return 0

@@ -87,25 +87,56 @@ def point_owners(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.
     return np.where(gap <= 0.0, nearest, -1)
 
 
+@dataclass(frozen=True)
+class CloudEnvelopes:
+    """The envelopes SSM keeps its distance from, decided once per SCE or cloud update (:func:`with_cloud_points`)
+    and taken at any later time with :meth:`at`: the SCEs' and a part's cloud points' (the latter last rows),
+    and the unmonitored points."""
+
+    envelopes: tuple[np.ndarray, ...]  # (seg, vel, radius, sigma_x, sigma_v), the owned points' rows to be moved
+    owned: np.ndarray  # (M, 3) the owned points as measured
+    velocity: np.ndarray  # (M, 3) their parts' velocities
+    owned_captured: np.ndarray  # (M,) s: when they were measured
+    unmonitored: np.ndarray  # (U, 3)
+    unmonitored_captured: np.ndarray  # (U,)
+    v_h: float
+
+    def at(self, now: float) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
+        """The envelopes with the owned points moved on at their part's speed for their age, and the unmonitored
+        spheres (centres, radii ``v_h · age``: how far an object at ``v_h`` may have come since): the arguments of
+        :func:`directed_step`."""
+        seg, *rest = self.envelopes
+        seg = seg.copy()
+        seg[len(seg) - len(self.owned) :] = (self.owned + self.velocity * (now - self.owned_captured)[:, None])[:, None]
+        return (seg, *rest), (self.unmonitored, self.v_h * (now - self.unmonitored_captured))
+
+
 def with_cloud_points(
-    envelopes: tuple[np.ndarray, ...], points: np.ndarray, age: np.ndarray, owner: np.ndarray, v_h: float
-) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
+    envelopes: tuple[np.ndarray, ...], points: np.ndarray, captured: np.ndarray, owner: np.ndarray, v_h: float
+) -> CloudEnvelopes:
     """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points of a
-    part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moved on at the part's
-    speed for their ``age`` (s since capture), the part's speed deviation, no position deviation (measured) —, and
-    the others apart, unmonitored: spheres (centres ``(M, 3)``, radii ``v_h · age``: how far an object at ``v_h``
-    may have come since) to be kept from at ``v_h`` (:func:`directed_step`)."""
+    part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moving at the part's
+    velocity, the part's speed deviation, no position deviation (measured) —, and the others apart, unmonitored, to
+    be kept from at ``v_h`` (:func:`directed_step`); ``captured`` (s) when each point was measured."""
     seg, vel, radius, sigma_x, sigma_v = envelopes
     mine = owner >= 0
     v, zero = vel[owner[mine]].mean(axis=1), np.zeros(int(mine.sum()))
-    moved = points[mine] + v * age[mine, None]
-    return (
-        np.concatenate([seg, np.repeat(moved[:, None], 2, axis=1)]),
-        np.concatenate([vel, np.repeat(v[:, None], 2, axis=1)]),
-        np.concatenate([radius, zero]),
-        np.concatenate([sigma_x, zero]),
-        np.concatenate([sigma_v, sigma_v[owner[mine]]]),
-    ), (points[~mine], v_h * age[~mine])
+    at_capture = np.repeat(points[mine][:, None], 2, axis=1)
+    return CloudEnvelopes(
+        (
+            np.concatenate([seg, at_capture]),
+            np.concatenate([vel, np.repeat(v[:, None], 2, axis=1)]),
+            np.concatenate([radius, zero]),
+            np.concatenate([sigma_x, zero]),
+            np.concatenate([sigma_v, sigma_v[owner[mine]]]),
+        ),
+        points[mine],
+        v,
+        captured[mine],
+        points[~mine],
+        captured[~mine],
+        v_h,
+    )
 
 
 def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:
@@ -189,7 +220,7 @@ def directed_step(
     p: SsmParams,
 ) -> float:
     """The directed form's speed scale (:func:`directed_scale`) over the envelopes ``(seg, vel, radius, sigma_x,
-    sigma_v)`` and the ``unmonitored`` spheres ``(centres, radii)`` of :func:`with_cloud_points` — coming at
+    sigma_v)`` and the ``unmonitored`` spheres ``(centres, radii)`` of :meth:`CloudEnvelopes.at` — coming at
     ``v_unknown`` whatever they did, so only their clearance and the arm's speed toward them are computed — the arm
     moving ``caps`` → ``caps_next`` in ``dt`` and stopping in ``t_s``."""
     seg, vel, radius, sigma_x, sigma_v = envelopes

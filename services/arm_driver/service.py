@@ -19,6 +19,7 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.ssm import (
+    CloudEnvelopes,
     SsmParams,
     directed_step,
     limb_envelopes,
@@ -75,8 +76,8 @@ class ArmDriver:
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
         self.clouds: CloudPoints | None = None
-        self.sces_kept = 0  # SCE messages kept (the unexplained cloud points are decided once per SCE or cloud)
-        self._cloud: tuple = ((),)  # (what it was decided on, points, their capture times, their owners)
+        self.sces_kept = 0  # SCE messages kept (SSM's envelopes are decided once per SCE or cloud)
+        self._envelopes: tuple = ((),)  # (what they were decided on, the CloudEnvelopes)
         if params.ssm is not None:
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
             if params.ssm.clouds:
@@ -112,16 +113,23 @@ class ArmDriver:
             b = msg.body
             self.clouds.insert(b["rig"], b["points"], b["frame_stamp_ns"] * 1e-9, r.q, self.node.now())
 
-    def cloud_points(self, seg: np.ndarray, grown: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The fresh cloud points, their age and the envelope (``seg`` grown by ``grown``) each belongs to (−1: none;
-        gathered and decided once per SCE or cloud update: control runs faster than both)."""
-        now = self.node.now()
-        key = (self.sces_kept, self.clouds.inserted, self.clouds.fresh(now))
-        if self._cloud[0] != key:
-            points, captured = self.clouds.points(key[2])
-            self._cloud = (key, points, captured, point_owners(points, seg, grown + self.p.ssm.explained))
-        _, points, captured, owners = self._cloud
-        return points, now - captured, owners
+    def envelopes(self) -> CloudEnvelopes:
+        """The SCEs as SSM's envelopes (:func:`limb_envelopes`) with the fresh cloud points, each a part's or
+        unmonitored (:func:`point_owners`, :func:`with_cloud_points`); decided once per SCE or cloud update (control
+        runs faster than both)."""
+        p, now = self.p.ssm, self.node.now()
+        fresh = self.clouds.fresh(now) if self.clouds is not None else ()
+        key = (self.sces_kept, self.clouds.inserted if self.clouds is not None else 0, fresh)
+        if self._envelopes[0] != key:
+            ids, x, v, *fields = self.sces
+            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
+                ids, x, v, tuple(fields), self.p.limbs, self.p.extents
+            )
+            points, captured = self.clouds.points(fresh) if self.clouds is not None else (np.zeros((0, 3)), np.zeros(0))
+            owners = point_owners(points, seg, radius + p.own_sigma * p.k_sigma * sigma_x + p.explained)
+            cloud = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), points, captured, owners, p.v_unknown)
+            self._envelopes = (key, cloud)
+        return self._envelopes[1]
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -219,23 +227,16 @@ class ArmDriver:
         q_next, path_speed = path[1], np.abs(path[1] - r.q) / dt
         curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
         caps, ahead = self.arm.capsules_at(r.q), self.arm.capsules_at(q_next)
-        ids, x, v, *fields = self.sces
         if p.directed:
             t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
-            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
-                ids, x, v, tuple(fields), self.p.limbs, self.p.extents
-            )
-            envelopes, unmonitored = (seg, vel, radius, sigma_x, sigma_v), (np.zeros((0, 3)), np.zeros(0))
-            if self.clouds is not None:
-                cloud = self.cloud_points(seg, radius + p.own_sigma * p.k_sigma * sigma_x)
-                envelopes, unmonitored = with_cloud_points(envelopes, *cloud, p.v_unknown)
-            target = directed_step(envelopes, unmonitored, caps, ahead, dt, t_s, p)
+            target = directed_step(*self.envelopes().at(self.node.now()), caps, ahead, dt, t_s, p)
         else:
             moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
             speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
             fresh = self.clouds.fresh(self.node.now()) if self.clouds is not None else ()
             points = self.clouds.points(fresh)[0] if fresh else np.zeros((0, 3))
-            gap = min(separation(x, fields[0], caps), separation(points, np.zeros(len(points)), caps))  # all at v_h
+            x, radius = self.sces[1], self.sces[3]
+            gap = min(separation(x, radius, caps), separation(points, np.zeros(len(points)), caps))  # all at v_h
             target = speed_scale(gap, speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
