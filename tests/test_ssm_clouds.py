@@ -62,6 +62,23 @@ def test_isolated_points_are_noise():
     np.testing.assert_array_equal(isolated_points(noise, 0.05, 3), [True, True])
 
 
+def test_the_outlier_filter_finds_what_a_kd_tree_finds():
+    """The cube-sorted count (compiled) against scipy's cKDTree ball query on random clouds: scattered points, and
+    2 cm voxel grids (ties at the radius) with millimetre noise and without."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        n = int(rng.integers(0, 2000))
+        grid = np.round(rng.normal(0, 0.2, (n // 2, 3)) / 0.02) * 0.02
+        points = np.concatenate([rng.uniform(-1.5, 1.5, (n - n // 2, 3)), grid + rng.normal(0, 0.002, grid.shape)])
+        for cloud in (points, grid):
+            for radius, k in ((0.05, 3), (0.04, 1), (0.1, 6)):
+                if len(cloud) > k:
+                    expected = cKDTree(cloud).query_ball_point(cloud, radius, return_length=True) <= k
+                    np.testing.assert_array_equal(isolated_points(cloud, radius, k), expected)
+
+
 def _scales(
     point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None, off: float = 0.0, sigma=0.01
 ) -> list[float]:

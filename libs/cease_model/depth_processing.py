@@ -223,10 +223,42 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
 def isolated_points(points: np.ndarray, radius: float, neighbours: int) -> np.ndarray:
     """Which of the points ``(N, 3)`` have fewer than ``neighbours`` others within ``radius``: a radius outlier
     filter's rejects (PCL's RadiusOutlierRemoval) — a surface in a voxel-downsampled cloud has many neighbours, a
-    flying pixel or a box edge's noise beyond its padding none."""
-    from scipy.spatial import cKDTree
-
+    flying pixel or a box edge's noise beyond its padding none. The points are sorted into cubes of side ``radius``;
+    each point's neighbours are sought in the 27 cubes around its own (compiled, counting stops at enough)."""
     points = np.asarray(points, float).reshape(-1, 3)
     if len(points) <= neighbours:
         return np.ones(len(points), bool)
-    return cKDTree(points).query_ball_point(points, radius, return_length=True) <= neighbours  # (counts itself)
+    cells = np.floor(points / radius).astype(np.int64)
+    cells -= cells.min(axis=0) - 1  # from 1: the cubes around each are in range
+    dims = cells.max(axis=0) + 2
+    key = (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+    order = np.argsort(key, kind="stable")
+    isolated = np.empty(len(points), bool)
+    isolated[order] = _fewer_within(points[order], key[order], dims[1], dims[2], radius * radius, neighbours)
+    return isolated
+
+
+@numba.njit(cache=True)
+def _fewer_within(points, key, ny, nz, r2, neighbours):  # pragma: no cover - compiled
+    """Per point (sorted by cube ``key``): at most ``neighbours`` others within ``√r2``. The 9 columns of 3 cubes
+    around a point (``dz`` = −1, 0, 1 are consecutive keys) are found by pointers that only move forward."""
+    n = len(points)
+    out = np.empty(n, np.bool_)
+    lo, hi = np.zeros(9, np.int64), np.zeros(9, np.int64)
+    for i in range(n):
+        x, y, z = points[i, 0], points[i, 1], points[i, 2]
+        found = -1  # the point itself is found too
+        for c in range(9):
+            k = key[i] + ((c // 3 - 1) * ny + (c % 3 - 1)) * nz
+            while lo[c] < n and key[lo[c]] < k - 1:
+                lo[c] += 1
+            while hi[c] < n and key[hi[c]] <= k + 1:
+                hi[c] += 1
+            j = lo[c]
+            while j < hi[c] and found < neighbours:
+                dx, dy, dz = points[j, 0] - x, points[j, 1] - y, points[j, 2] - z
+                if dx * dx + dy * dy + dz * dz <= r2:
+                    found += 1
+                j += 1
+        out[i] = found < neighbours
+    return out
