@@ -208,3 +208,17 @@ def test_the_compiled_segment_clearance_is_the_numpy_segment_distance_minimised(
         segment_segment_distance(a, b, caps[:, None, :, 0:3], caps[:, None, :, 3:6]) - caps[:, None, :, 6], -1
     )
     np.testing.assert_allclose(segment_clearance(seg, caps), want, rtol=0, atol=1e-12)
+
+
+def test_the_compiled_point_clearance_is_capsule_clearance():
+    """The cloud filters' (planner's octree, SSM's clouds) compiled clearance, to the last bit."""
+    from cease_model.geometry import capsule_clearance
+    from cease_model.scene_kernels import point_clearance
+
+    rng = np.random.default_rng(11)
+    caps = np.concatenate([rng.uniform(-1, 1, (8, 6)), rng.uniform(0.02, 0.1, (8, 1))], axis=-1)
+    caps[0, 3:6] = caps[0, 0:3]  # a sphere among the capsules
+    points = rng.uniform(-1.5, 1.5, (500, 3)).astype(np.float32)  # as a cloud arrives
+    want = capsule_clearance(np.asarray(points, float), caps)
+    np.testing.assert_array_equal(point_clearance(points, caps), want)
+    assert point_clearance(points[:0], caps).shape == (0,)

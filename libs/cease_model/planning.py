@@ -18,8 +18,8 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .arm import ArmModel
-from .geometry import capsule_clearance
 from .link_kernels import PointIndex, capsule_frame, configurations_broad_phase
+from .scene_kernels import point_clearance
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -267,7 +267,7 @@ def drop_known_points(
         inside &= np.all(points[:, None] <= boxes[None, :, 3:] + box_padding, axis=-1)
         points = points[~inside.any(axis=1)]
     if len(arm_caps) and len(points):
-        points = points[capsule_clearance(points, arm_caps) > self_padding]
+        points = points[point_clearance(points, arm_caps) > self_padding]
     return points
 
 

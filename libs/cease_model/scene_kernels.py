@@ -49,6 +49,12 @@ def step_clearance(points, caps):  # pragma: no cover - compiled
     return out
 
 
+def point_clearance(points: np.ndarray, caps: np.ndarray) -> np.ndarray:
+    """geometry.capsule_clearance of points ``(N, 3)`` against capsules ``(C, 7)`` → ``(N,)``, compiled."""
+    points, caps = np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(caps, dtype=float)
+    return step_clearance(points.reshape(1, -1, 3), caps.reshape(1, -1, 7))[0]
+
+
 @numba.njit(cache=True)
 def swept_hits(x, x_prev, radius, caps, margin):  # pragma: no cover - compiled
     """cpe.collision_criterion swept from ``x_prev`` to ``x`` (both ``(n, K, 3)``), per-step capsules ``(n, C, 7)``."""

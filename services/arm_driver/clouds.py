@@ -10,8 +10,8 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.depth_processing import isolated_points
-from cease_model.geometry import capsule_clearance
 from cease_model.planning import drop_known_points
+from cease_model.scene_kernels import point_clearance
 
 # m: cloud points farther than this from every link cannot limit the speed (eq. 1's S_p at the arm's top joint speed
 # and acceleration, an object at 2 m/s: about 1.35 m)
@@ -36,7 +36,7 @@ class CloudPoints:
         caps = self.arm.capsules_at(q)
         kept = drop_known_points(points, self.boxes, self.box_padding, caps, self.self_padding)
         if len(kept):  # within reach, and their neighbours: the outlier filter counts as on the whole cloud
-            clearance = capsule_clearance(kept, caps[None])
+            clearance = point_clearance(kept, caps)
             near = clearance < REACH + NEIGHBOUR_RADIUS
             kept, clearance = kept[near], clearance[near]
             kept = kept[~isolated_points(kept, NEIGHBOUR_RADIUS, NEIGHBOURS) & (clearance < REACH)]
