@@ -76,9 +76,15 @@ def test_pooling_refuses_overlapping_scenes_and_different_cells():
     assert len(pooled([("a", info, table), ("b", info, later)])) == 24
     with pytest.raises(ValueError, match="seed: scene 0 is in both a and b"):
         pooled([("a", info, table), ("b", info, table)])
-    for key, value in (("split", "training"), ("cell", {"ssm": {"k_sigma": 2.0}}), ("duration_s", 15.0)):
+    for key, value in (("split", "training"), ("cell.ssm.k_sigma", {"ssm": {"k_sigma": 2.0}}), ("duration_s", 15.0)):
         with pytest.raises(ValueError, match=f"{key}: b differs from a"):
-            pooled([("a", info, table), ("b", {**info, key: value}, later)])
+            pooled([("a", info, table), ("b", {**info, key.split(".")[0]: value}, later)])
+    newer = {**info, "cell": {"ssm": {"k_sigma": 1.0, "own_sigma": 1.0}}}  # a field added since, at its old meaning
+    with pytest.raises(ValueError, match=r"cell.ssm.own_sigma: b differs from a \(1.0 vs None\)"):
+        pooled([("a", info, table), ("b", newer, later)])
+    assert len(pooled([("a", info, table), ("b", newer, later)], ignore=("ssm.own_sigma",))) == 24
+    with pytest.raises(ValueError, match="cell.ssm.k_sigma"):  # only what the caller named is ignored
+        pooled([("a", info, table), ("b", {**info, "cell": {"ssm": {"k_sigma": 2.0}}}, later)], ("ssm.own_sigma",))
 
 
 def _write(d, seeds, table):

@@ -36,6 +36,11 @@ def register(kinds: argparse._SubParsersAction) -> None:
     p.add_argument("dirs", type=Path, nargs="+", help="campaign output directories (campaign.json, runs.csv)")
     p.add_argument("--policy", default="cease", help="the policy compared with every other one")
     p.add_argument("--out", type=Path, default=None, help="also write the comparison as JSON here")
+    p.add_argument(
+        "--ignore-cell",
+        default="",
+        help="comma-separated cell fields (e.g. ssm.own_sigma) whose difference between the campaigns changes nothing",
+    )
     p.set_defaults(run=run_compare_command)
 
 
@@ -80,12 +85,15 @@ def run_compare_command(args: argparse.Namespace) -> int:
         except (OSError, ValueError) as e:
             raise ValueError(f"dirs: {d} is not a finished campaign ({e})") from e
         campaigns.append((str(d), info, table))
-    table = paired.pooled(campaigns)
+    ignore = tuple(f.strip() for f in args.ignore_cell.split(",") if f.strip())
+    table = paired.pooled(campaigns, ignore)
     result = paired.comparisons(table, args.policy)
     if not result:
         raise ValueError(f"--policy: {args.policy} is not among the campaigns' policies, or ran alone")
     n = len({r["seed"] for r in table})
-    print(f"{n} scenes from {len(campaigns)} campaign(s)")
+    print(
+        f"{n} scenes from {len(campaigns)} campaign(s)" + (f"; cell fields ignored: {', '.join(ignore)}" * bool(ignore))
+    )
     print(paired.text(result, args.policy))
     if args.out is not None:
         args.out.write_text(

@@ -130,21 +130,35 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
     return "\n".join(lines)
 
 
-def pooled(campaigns: list[tuple[str, dict[str, Any], list[Row]]]) -> list[Row]:
+def pooled(campaigns: list[tuple[str, dict[str, Any], list[Row]]], ignore: tuple[str, ...] = ()) -> list[Row]:
     """The rows of several campaigns (``(name, campaign.json, runs.csv rows)``) as one table, refused when they
-    overlap in scenes, mix training and evaluation seeds, or ran different cells or scene lengths (the field named)."""
+    overlap in scenes, mix training and evaluation seeds, or ran different cells or scene lengths (the field named;
+    ``ignore``: the cell's dotted fields, e.g. ``ssm.own_sigma``, whose difference the caller knows changes nothing)."""
     first_name, first, _ = campaigns[0]
     seen: dict[int, str] = {}
     out: list[Row] = []
     for name, info, table in campaigns:
         for key in ("split", "duration_s", "cell"):
-            if info.get(key) != first.get(key):
-                raise ValueError(
-                    f"{key}: {name} differs from {first_name} ({info.get(key)!r:.80} vs {first.get(key)!r:.80})"
-                )
+            for field in _differences(info.get(key), first.get(key), key):
+                if key != "cell" or field.removeprefix("cell.") not in ignore:
+                    raise ValueError(f"{field}: {name} differs from {first_name} ({_at(info, field)!r:.80} vs "
+                                     f"{_at(first, field)!r:.80})")  # fmt: skip
         for seed in {int(r["seed"]) for r in table}:
             if seed in seen:
                 raise ValueError(f"seed: scene {seed} is in both {seen[seed]} and {name}")
             seen[seed] = name
         out.extend(table)
     return out
+
+
+def _differences(a: Any, b: Any, path: str) -> list[str]:
+    """The dotted paths below ``path`` where ``a`` and ``b`` differ (a key only one of them has included)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [f for k in sorted(set(a) | set(b)) for f in _differences(a.get(k), b.get(k), f"{path}.{k}")]
+    return [] if a == b else [path]
+
+
+def _at(info: dict[str, Any], field: str) -> Any:
+    for key in field.split("."):
+        info = info.get(key) if isinstance(info, dict) else None
+    return info
