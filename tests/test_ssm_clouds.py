@@ -80,7 +80,12 @@ def test_the_outlier_filter_finds_what_a_kd_tree_finds():
 
 
 def _scales(
-    point: np.ndarray, params: SsmParams, tracked: bool, boxes: np.ndarray | None = None, off: float = 0.0, sigma=0.01
+    point: np.ndarray,
+    params: SsmParams,
+    tracked: bool,
+    boxes: np.ndarray | None = None,
+    off: float = 0.0,
+    sigma: float = 0.01,
 ) -> list[float]:
     """The driver's speed scale while the arm sweeps past ``point``, seen in every cloud (and tracked as a still
     part when ``tracked``, ``off`` m above it with position deviation ``sigma``)."""

@@ -91,9 +91,8 @@ def run_compare_command(args: argparse.Namespace) -> int:
     if not result:
         raise ValueError(f"--policy: {args.policy} is not among the campaigns' policies, or ran alone")
     n = len({r["seed"] for r in table})
-    print(
-        f"{n} scenes from {len(campaigns)} campaign(s)" + (f"; cell fields ignored: {', '.join(ignore)}" * bool(ignore))
-    )
+    ignored = f"; cell fields ignored: {', '.join(ignore)}" if ignore else ""
+    print(f"{n} scenes from {len(campaigns)} campaign(s){ignored}")
     print(paired.text(result, args.policy))
     if args.out is not None:
         args.out.write_text(

@@ -141,8 +141,8 @@ def pooled(campaigns: list[tuple[str, dict[str, Any], list[Row]]], ignore: tuple
         for key in ("split", "duration_s", "cell"):
             for field in _differences(info.get(key), first.get(key), key):
                 if key != "cell" or field.removeprefix("cell.") not in ignore:
-                    raise ValueError(f"{field}: {name} differs from {first_name} ({_at(info, field)!r:.80} vs "
-                                     f"{_at(first, field)!r:.80})")  # fmt: skip
+                    values = f"{_at(info, field)!r:.80} vs {_at(first, field)!r:.80}"
+                    raise ValueError(f"{field}: {name} differs from {first_name} ({values})")
         for seed in {int(r["seed"]) for r in table}:
             if seed in seen:
                 raise ValueError(f"seed: scene {seed} is in both {seen[seed]} and {name}")
