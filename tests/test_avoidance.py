@@ -34,6 +34,19 @@ def test_the_hand_is_held_on_the_arms_path(position):
     assert people_clearance(ARM.capsule_segments(q)[0], caps) < 0  # the straight sweep would touch the hand
 
 
+def test_people_clearance_is_the_least_capsule_gap_and_infinite_with_no_one():
+    from cease_model.geometry import segment_segment_distance
+
+    rng = np.random.default_rng(3)
+    arm = np.concatenate([rng.uniform(-0.5, 0.5, (9, 6)), rng.uniform(0.03, 0.08, (9, 1))], axis=1)
+    people = np.concatenate([rng.uniform(-0.6, 0.6, (14, 6)), rng.uniform(0.04, 0.16, (14, 1))], axis=1)
+    people[::3, 3:6] = people[::3, :3]  # heads and hands are spheres
+    gaps = segment_segment_distance(arm[:, None, :3], arm[:, None, 3:6], people[None, :, :3], people[None, :, 3:6])
+    want = (gaps - arm[:, None, 6] - people[None, :, 6]).min()
+    assert people_clearance(arm, people) == pytest.approx(want, abs=1e-12)
+    assert people_clearance(arm, people[:0]) == float("inf")
+
+
 def test_a_target_out_of_reach_is_a_clear_error():
     with pytest.raises(ValueError, match="target"):
         reaching_person("op", np.array([0.3, 0.0, 2.5]), -0.75)

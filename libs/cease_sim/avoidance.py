@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.geometry import segment_segment_distance
+from cease_model.scene_kernels import segment_clearance
 from cease_runtime.bus import Message, Node, QoS
 
 from .human import PARTS, part_label
@@ -47,11 +47,12 @@ def avoidance_scenario(
 
 
 def people_clearance(arm_caps: np.ndarray, people: np.ndarray) -> float:
-    """Smallest surface distance between any arm capsule and any body capsule (negative: they overlap)."""
-    a, b = arm_caps[:, None, :3], arm_caps[:, None, 3:6]
-    c, d = people[None, :, :3], people[None, :, 3:6]
-    dist = segment_segment_distance(a, b, c, d) - arm_caps[:, None, 6] - people[None, :, 6]
-    return float(dist.min())
+    """Smallest surface distance between any arm capsule and any body capsule (negative: they overlap; ∞: no one)."""
+    if not len(people):
+        return float("inf")
+    axes = np.ascontiguousarray(arm_caps[None, :, :6].reshape(1, -1, 2, 3), dtype=float)
+    gaps = segment_clearance(axes, np.ascontiguousarray(people[None], dtype=float))[0] - arm_caps[:, 6]
+    return float(gaps.min())
 
 
 @dataclass
@@ -92,7 +93,7 @@ class ContactMetric:
     def on_joint_state(self, msg: Message) -> None:
         t, q = msg.stamp_ns * 1e-9, msg.body["q"]
         people, _ = self.scenario.shapes(t)
-        self.clearance.append((t, people_clearance(self.arm.capsule_segments(q)[0], people)))
+        self.clearance.append((t, people_clearance(self.arm.capsules_at(q), people)))
         self.moving.append(bool(np.abs(msg.body["qd"]).max() > MOVING_RAD_S))
         self.tcp.append(self.arm.tcp_positions(q)[0])
         if self.reached_at is None and np.max(np.abs(q - self.scenario.arm.waypoints[-1])) <= self.goal_tolerance:
