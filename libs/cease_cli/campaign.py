@@ -42,6 +42,18 @@ def register(kinds: argparse._SubParsersAction) -> None:
         help="comma-separated cell fields (e.g. ssm.own_sigma) whose difference between the campaigns changes nothing",
     )
     p.set_defaults(run=run_compare_command)
+    b = kinds.add_parser(
+        "coverage-bound",
+        help="per scene family, the coverage the campaign's rigs could reach with hindsight aims, beside each policy's",
+        description="Every sampled frame, each rig's parts seen from a pan/tilt grid; the best fixed aims, the best "
+        "servo-speed-limited aim trajectories and the best aims frame by frame (cease_sim.campaign.coverage_bound).",
+    )
+    b.add_argument("dir", type=Path, help="a finished campaign directory (campaign.json, scenes/)")
+    b.add_argument("--every", type=float, default=0.2, help="s between sampled frames")
+    b.add_argument("--pan-step", type=float, default=15.0, help="grid step in pan, degrees")
+    b.add_argument("--tilt-step", type=float, default=15.0, help="grid step in tilt, degrees")
+    b.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    b.set_defaults(run=run_bound_command)
 
 
 def run_campaign_command(args: argparse.Namespace) -> int:
@@ -99,4 +111,17 @@ def run_compare_command(args: argparse.Namespace) -> int:
             json.dumps({"scenes": n, "dirs": [str(d) for d in args.dirs], args.policy: result}, indent=1)
         )
         print(f"wrote {args.out}")
+    return 0
+
+
+def run_bound_command(args: argparse.Namespace) -> int:
+    from cease_sim.campaign.coverage_bound import BoundParams, bound_table, campaign_bound
+
+    if not 1 <= args.jobs <= 64:
+        raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
+    params = BoundParams(args.every, args.pan_step, args.tilt_step)
+    start = time.perf_counter()
+    result = campaign_bound(args.dir, params, args.jobs)
+    print(bound_table(result))
+    print(f"{(time.perf_counter() - start) / 60:.1f} min; wrote {args.dir / 'coverage_bound.json'}")
     return 0

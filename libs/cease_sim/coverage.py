@@ -75,7 +75,7 @@ class CoverageMetric:
     def coverage(self) -> dict[str, float]:
         """Visible coverage (the paper's: some camera sees ≥ ``min_pixels`` of the part) per part, averaged over
         people, and Avg."""
-        return _table(self.observed, self.frames)
+        return coverage_table(self.observed, self.frames)
 
     def detected_coverage(self) -> dict[str, float]:
         """Detected coverage: the frames in which some rig's detector reported the part (misses, and false
@@ -84,7 +84,7 @@ class CoverageMetric:
         for _, pid in self.detected:
             if 1 <= pid <= len(counts):
                 counts[pid - 1] += 1
-        return _table(np.minimum(counts, self.frames), self.frames)
+        return coverage_table(np.minimum(counts, self.frames), self.frames)
 
     def close(self) -> None:
         if self.out is not None:
@@ -94,7 +94,8 @@ class CoverageMetric:
             self.out.write_text(json.dumps(summary) + "\n")
 
 
-def _table(counts: np.ndarray, frames: int) -> dict[str, float]:
+def coverage_table(counts: np.ndarray, frames: int) -> dict[str, float]:
+    """Per part type the share of ``frames`` its parts were seen (``counts`` per part, people in order) and ``Avg``."""
     per_part = counts.reshape(-1, len(PARTS)).mean(axis=0) / max(frames, 1)
     result = {p: round(float(c), 4) for p, c in zip(PARTS, per_part, strict=True)}
     result["Avg"] = round(float(np.mean(per_part)), 4)

@@ -8,7 +8,7 @@ from pathlib import Path
 from cease_cell import registry
 from cease_cell.assembly import Assembly
 from cease_runtime.bus import Node
-from services.sim_world.rigs import SimRig
+from services.sim_world.rigs import sim_rigs
 from services.sim_world.service import SimWorld, SimWorldParams
 
 
@@ -35,10 +35,7 @@ def _emulated_heads(a: Assembly):
 
 
 def sim_world(a: Assembly, instance: str, node: Node) -> SimWorld:
-    rigs = tuple(
-        SimRig(r.name, r.geometry, r.initial, r.camera.pinhole, r.camera.rate_hz, r.camera.noise) for r in a.cell.rigs
-    )
-    params = SimWorldParams(_world(a), rigs, a.cell.boxes, a.seed, _emulated_heads(a))
+    params = SimWorldParams(_world(a), sim_rigs(a.cell), a.cell.boxes, a.seed, _emulated_heads(a))
     return SimWorld(node, params, a.arm)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -18,3 +19,11 @@ class SimRig:
     camera: PinholeCamera
     rate_hz: float
     noise: bool
+
+
+def sim_rigs(description: Any) -> tuple[SimRig, ...]:
+    """The sim world's view of a cell description's rigs."""
+    return tuple(
+        SimRig(r.name, r.geometry, r.initial, r.camera.pinhole, r.camera.rate_hz, r.camera.noise)
+        for r in description.rigs
+    )
