@@ -29,6 +29,17 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert report["worst"][0]["replay"].startswith("cease experiment campaign --n 1 --seed 10000 --policies static")
 
 
+def test_a_campaign_with_a_setting_reports_it_and_replays_with_it(tmp_path):
+    report = run_campaign(tmp_path, 10000, 1, ["static"], 2.0, jobs=1, show=False, params={"ssm.k_sigma": 0.75})
+    assert json.loads((tmp_path / "campaign.json").read_text())["cell"]["params"] == {"ssm.k_sigma": 0.75}
+    runs = {r.name for r in (tmp_path / "runs").iterdir()}
+    assert runs == {"10000-reference.json", "10000-static-ssm.k_sigma=0.75.json"}  # the reference runs without it
+    assert "--param ssm.k_sigma=0.75 --out" in report["worst"][0]["replay"]
+    with pytest.raises(ValueError, match="unknown parameter 'ssm.nothing'"):
+        run_campaign(tmp_path / "bad", 10000, 1, ["static"], 2.0, jobs=1, show=False, params={"ssm.nothing": 1.0})
+    assert not (tmp_path / "bad").exists()  # refused before any scene was written
+
+
 def _parse(*argv):
     parser = argparse.ArgumentParser()
     campaign_cli.register(parser.add_subparsers(dest="experiment"))
@@ -44,6 +55,8 @@ def test_the_command_checks_its_arguments(tmp_path):
         (["--jobs", "0"], "--jobs: must be in"),
         (["--duration", "1"], "--duration: must be in"),
         (["--seed", "9999", "--n", "2"], "mix training"),
+        (["--param", "ssm.k_sigma=0.5,1"], "one value per parameter"),
+        (["--param", "nothing=1"], "unknown parameter 'nothing'"),
     ):
         with pytest.raises(ValueError, match=message):
             args = _parse(*argv, "--out", str(tmp_path))

@@ -8,6 +8,7 @@ import json
 import time
 from pathlib import Path
 
+from .experiment import param_grid
 from .policy_args import policies as _policies
 
 
@@ -28,6 +29,14 @@ def register(kinds: argparse._SubParsersAction) -> None:
     c.add_argument("--out", type=Path, default=Path("out/campaign"))
     c.add_argument("--jobs", type=int, default=2, help="parallel processes")
     c.add_argument("--duration", type=float, default=15.0, help="simulated seconds per scene")
+    c.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a setting of the policies' cell (as `experiment sweep --param`, one value; repeatable), e.g. "
+        "ssm.k_sigma=0.75; reported in campaign.json's cell; the no-people references run without it",
+    )
     c.set_defaults(run=run_campaign_command)
     p = kinds.add_parser(
         "compare",
@@ -67,9 +76,14 @@ def run_campaign_command(args: argparse.Namespace) -> int:
         raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
     if not 2.0 <= args.duration <= 600.0:
         raise ValueError(f"--duration: must be in [2, 600] s, got {args.duration}")
-    print(f"campaign: scenes {args.seed}…{args.seed + args.n - 1}, policies {', '.join(names)}, {args.duration:g} s")
+    settings = param_grid(args.param, campaign=True)
+    if len(settings) != 1:
+        raise ValueError(f"--param: one value per parameter in a campaign (a grid is a sweep), got {args.param}")
+    given = "".join(f", {k}={v:g}" for k, v in settings[0].items())
+    scenes = f"scenes {args.seed}…{args.seed + args.n - 1}"
+    print(f"campaign: {scenes}, policies {', '.join(names)}, {args.duration:g} s{given}")
     start = time.perf_counter()
-    report = run_campaign(args.out, args.seed, args.n, names, args.duration, args.jobs)
+    report = run_campaign(args.out, args.seed, args.n, names, args.duration, args.jobs, params=settings[0])
     print(text_table(report))
     print("worst (scene, policy): replay with")
     for w in report["worst"][:5]:

@@ -124,7 +124,7 @@ def run_coverage_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
+def param_grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
     """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.``, ``potentials.`` and
     ``planner.<field>``."""
     import itertools
@@ -152,7 +152,7 @@ def run_campaign_sweep(args: argparse.Namespace) -> int:
     from cease_sim.campaign.sweep import sweep_campaign, sweep_line, training_scenes
 
     seeds = training_scenes(args.campaign_seed, args.n)
-    grid = _grid(args.param, campaign=True)
+    grid = param_grid(args.param, campaign=True)
     print(f"sweep: {len(grid)} settings × scenes {seeds.start}…{seeds[-1]} (training), cease, {args.duration:g} s")
     rows = sweep_campaign(args.out, seeds, grid, args.duration, args.jobs)
     print("best first (fewest moving contacts, productivity ≥ 0.8, worst family's coverage, mean coverage):")
@@ -177,7 +177,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         return run_campaign_sweep(args)
     scenarios = [load_scenario(s) for s in args.scenarios.split(",")]
     rows = []
-    for setting in _grid(args.param):
+    for setting in param_grid(args.param):
         coos = replace(DEFAULT_COOS, **{k: v for k, v in setting.items() if k in CoosParams.__dataclass_fields__})
         cell_kw = {k: type(getattr(Cell, k, v))(v) for k, v in setting.items() if k in Cell.__dataclass_fields__}
         avgs = {}

@@ -11,15 +11,23 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .runner import REFERENCE, Job, run_all
+from .runner import REFERENCE, Job, cell_overrides, run_all
 from .scenes import split, write_scene
 
 
 def run_campaign(
-    out: Path, seed: int, n: int, policies: list[str], duration: float, jobs: int = 1, show: bool = True
+    out: Path,
+    seed: int,
+    n: int,
+    policies: list[str],
+    duration: float,
+    jobs: int = 1,
+    show: bool = True,
+    params: dict[str, float] | None = None,
 ) -> dict[str, Any]:
-    """Scenes ``seed … seed + n − 1`` into ``out/scenes``, each run with ``policies`` and once with nobody; writes
-    ``campaign.json``, ``runs.csv``, ``summary.csv``, ``table.txt`` and the figures into ``out``; returns the report."""
+    """Scenes ``seed … seed + n − 1`` into ``out/scenes``, each run with ``policies`` (their cell with the setting
+    ``params``, :func:`~.runner.cell_overrides`) and once with nobody; writes ``campaign.json``, ``runs.csv``,
+    ``summary.csv``, ``table.txt`` and the figures into ``out``; returns the report."""
     from dataclasses import asdict
 
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
@@ -30,9 +38,17 @@ def run_campaign(
     seeds = range(seed, seed + n)
     info = {"seeds": [seeds.start, seeds[-1]], "split": split(seeds), "duration_s": duration, "jobs": jobs}
     cell = {"coos": asdict(DEFAULT_COOS), "ssm": asdict(CAMPAIGN_SSM), "octree_decay_s": OctreeParams().decay_s}
+    if params:
+        cell_overrides(params)  # an unknown name fails before any run
+        cell["params"] = dict(params)
     info["cell"] = cell  # what the cell ran with, reported with the result
     scenes = [write_scene(out, s, duration) for s in seeds]
-    work = [Job(s["seed"], p, s["file"], duration) for s in scenes for p in (REFERENCE, *policies)]
+    setting = tuple(sorted((params or {}).items()))
+    work = [
+        Job(s["seed"], p, s["file"], duration, () if p == REFERENCE else setting)
+        for s in scenes
+        for p in (REFERENCE, *policies)
+    ]
     runs = run_all(work, out, jobs, show)
     result, table = report.build(scenes, runs, policies, info, out)
     wall = sum(r["wall_s"] for r in runs)

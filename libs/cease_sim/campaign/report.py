@@ -106,11 +106,17 @@ def event_summary(table: list[dict[str, Any]], count: str, seconds: str) -> dict
     }
 
 
-def replay(scene: dict[str, Any], policy: str, duration: float, out: Path) -> str:
-    """The command that runs one scene again with one policy."""
+def replay(
+    scene: dict[str, Any], policy: str, duration: float, out: Path, params: dict[str, float] | None = None
+) -> str:
+    """The command that runs one scene again with one policy (and the campaign's setting ``params``)."""
     seed = scene["seed"]
     target = out / "replay" / f"{seed}-{policy}"
-    return f"cease experiment campaign --n 1 --seed {seed} --policies {policy} --duration {duration:g} --out {target}"
+    given = "".join(f" --param {k}={v:g}" for k, v in (params or {}).items())
+    return (
+        f"cease experiment campaign --n 1 --seed {seed} --policies {policy} --duration {duration:g}{given} "
+        f"--out {target}"
+    )
 
 
 def build(
@@ -139,7 +145,9 @@ def build(
         {
             **{k: r[k] for k in ("seed", "family", "policy", "contact_moving_s", "min_separation_m")},
             "file": scene_of[r["seed"]]["file"],
-            "replay": replay(scene_of[r["seed"]], r["policy"], info["duration_s"], out),
+            "replay": replay(
+                scene_of[r["seed"]], r["policy"], info["duration_s"], out, info.get("cell", {}).get("params")
+            ),
         }
         for r in worst
     ]
