@@ -3,6 +3,8 @@
 import argparse
 import csv
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -61,3 +63,10 @@ def test_the_command_checks_its_arguments(tmp_path):
         with pytest.raises(ValueError, match=message):
             args = _parse(*argv, "--out", str(tmp_path))
             args.run(args)
+
+
+def test_the_campaign_commands_load_from_the_command_line():
+    for kind in ("campaign", "coverage-bound", "sweep"):
+        cmd = [sys.executable, "-m", "cease_cli.main", "experiment", kind, "--help"]
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0 and "usage" in done.stdout, done.stderr
