@@ -139,9 +139,11 @@ def coverage_bound(
 
     n_parts = len(scenario.people) * len(PARTS)
     grids = [aim_grid(r, params) for r in rigs]
-    steps = np.deg2rad([params.pan_step_deg, params.tilt_step_deg])
     shapes = [grid_shape(r, params) for r in rigs]
-    reach = [tuple(int(k) for k in np.floor(servo_speed * params.every / steps + 1e-9)) for _ in rigs]
+    spacing = [
+        (r.geometry.upper - r.geometry.lower) / (np.array(shape) - 1) for r, shape in zip(rigs, shapes, strict=True)
+    ]
+    reach = [tuple(int(k) for k in np.floor(servo_speed * params.every / step + 1e-9)) for step in spacing]
     box_labels = np.full(len(boxes), BOX_LABEL)
     times = np.arange(0.0, duration, params.every)
     scores = []
@@ -167,7 +169,8 @@ def scene_bound(seed: int, file: str, duration: float, params: BoundParams) -> d
     scenario = load_scenario(file)
     cell = Cell(scenario, "cease", seed)
     d = cell.description
-    bound = coverage_bound(scenario, sim_rigs(d), cell.arm, d.boxes, cell.min_pixels, duration, params)
+    speed = d.coos.servo.speed
+    bound = coverage_bound(scenario, sim_rigs(d), cell.arm, d.boxes, cell.min_pixels, duration, params, speed)
     return {"seed": seed, **bound}
 
 
