@@ -11,7 +11,7 @@ import numpy as np
 
 from cease_model.policies import POLICY_NAMES
 
-from .policy_args import policies
+from .experiment_args import policies
 
 
 def register(kinds: argparse._SubParsersAction) -> None:

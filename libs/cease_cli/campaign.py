@@ -8,7 +8,8 @@ import json
 import time
 from pathlib import Path
 
-from .policy_args import policies as _policies
+from .experiment_args import param_grid
+from .experiment_args import policies as _policies
 
 
 def register(kinds: argparse._SubParsersAction) -> None:
@@ -75,8 +76,6 @@ def run_campaign_command(args: argparse.Namespace) -> int:
         raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
     if not 2.0 <= args.duration <= 600.0:
         raise ValueError(f"--duration: must be in [2, 600] s, got {args.duration}")
-    from .experiment import param_grid  # experiment registers this module: imported here, not at the top
-
     settings = param_grid(args.param, campaign=True)
     if len(settings) != 1:
         raise ValueError(f"--param: one value per parameter in a campaign (a grid is a sweep), got {args.param}")

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from . import arm_experiments, campaign
-from .policy_args import policies as _policies
+from .experiment_args import param_grid
+from .experiment_args import policies as _policies
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -122,29 +123,6 @@ def run_coverage_command(args: argparse.Namespace) -> int:
     written = ["coverage.json", "coverage.png", "cpe.png"] + ([] if args.no_record else [f"{p}.rrd" for p in policies])
     print("wrote " + ", ".join(str(args.out / w) for w in written))
     return 0
-
-
-def param_grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
-    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.``, ``potentials.`` and
-    ``planner.<field>``."""
-    import itertools
-
-    from cease_model.coos import CoosParams
-    from cease_sim.campaign.runner import cell_overrides
-    from cease_sim.cell import Cell
-
-    axes = []
-    for spec in specs:
-        name, _, values = spec.partition("=")
-        if campaign and "." in name:
-            cell_overrides({name: 1.0})  # raises for an unknown field
-        elif name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
-            raise ValueError(f"--param: unknown parameter {name!r}")
-        try:
-            axes.append([(name, float(v)) for v in values.split(",")])
-        except ValueError:
-            raise ValueError(f"--param {name}: values must be numbers, got {values!r}") from None
-    return [dict(combo) for combo in itertools.product(*axes)] if axes else [{}]
 
 
 def run_campaign_sweep(args: argparse.Namespace) -> int:

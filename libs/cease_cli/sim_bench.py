@@ -98,7 +98,7 @@ def campaign(seed: int, policies: list[str], duration: float) -> dict[str, float
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    from .policy_args import policies as _policies
+    from .experiment_args import policies as _policies
 
     if not 0 < args.duration <= 3600 or not 2 <= args.campaign_duration <= 600:
         raise ValueError(f"--duration/--campaign-duration: need (0, 3600] and [2, 600] s, got {args.duration}")
