@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pytest
 
-from cease_model.depth_processing import arm_capsules
 from cease_model.raycast import noisy_frame, render_depth
 from cease_sim.campaign import coverage_bound as cb
 from cease_sim.campaign.scenes import write_scene
@@ -14,7 +13,7 @@ from cease_sim.cell import Cell
 from cease_sim.human import PARTS
 from cease_sim.scenario import load_scenario
 from services.sim_world.rigs import sim_rigs
-from services.sim_world.service import ARM_LABEL, BOX_LABEL
+from services.sim_world.service import scene_shapes
 
 COARSE = cb.BoundParams(every=0.5, pan_step_deg=30.0, tilt_step_deg=30.0)
 
@@ -28,41 +27,38 @@ def scene(tmp_path_factory):
 
 
 def _shapes(scenario, cell, t):
-    people, labels = scenario.shapes(t)
-    arm = arm_capsules(cell.arm, scenario.arm(t)[0])
-    boxes = cell.description.boxes
-    caps, cap_labels = np.concatenate([people, arm]), np.concatenate([labels, np.full(len(arm), ARM_LABEL)])
-    return caps, cap_labels, boxes, np.full(len(boxes), BOX_LABEL), people
+    """The scene at ``t`` (the arm on its task) and its people's capsules, as the bound sees them."""
+    return scene_shapes(scenario, t, cell.arm, scenario.arm(t)[0], cell.description.boxes), scenario.shapes(t)[0]
 
 
 def test_a_part_counts_as_seen_as_the_sim_worlds_ground_truth_counts_it(scene):
     _, scenario, cell, rigs = scene
     n = len(scenario.people) * len(PARTS)
     for t, rig in itertools.product((0.3, 1.7), rigs):
-        shapes = _shapes(scenario, cell, t)
+        shapes, people = _shapes(scenario, cell, t)
         rot, centre = rig.geometry.camera_pose(rig.initial)
-        depth, labels = render_depth(rig.camera, rot, centre, *shapes[:4], rig.geometry.far)
+        depth, labels = render_depth(rig.camera, rot, centre, *shapes, rig.geometry.far)
         counts = np.zeros(n, np.int32)
         noisy_frame(
             depth, labels, np.zeros((0, 0), np.float32), *rig.camera.depth_noise_factors(), rig.geometry.near, counts
         )
-        seen = cb.seen_parts(rig, rig.initial[None], shapes, n, cell.min_pixels)[0]
+        seen = cb.seen_parts(rig, rig.initial[None], shapes, people, n, cell.min_pixels)[0]
         np.testing.assert_array_equal(seen, counts >= cell.min_pixels)
 
 
 def test_the_view_pre_test_skips_only_aims_that_see_no_part(scene, monkeypatch):
     _, scenario, cell, rigs = scene
     n = len(scenario.people) * len(PARTS)
-    shapes = _shapes(scenario, cell, 1.0)
+    shapes, people = _shapes(scenario, cell, 1.0)
     for rig in rigs:
         grid = cb.aim_grid(rig, COARSE)
         assert grid.shape == (int(np.prod(cb.grid_shape(rig, COARSE))), 2)
-        skipped = ~cb.could_see(rig, grid, shapes[4])
+        skipped = ~cb.could_see(rig, grid, people)
         assert 0 < skipped.sum() < len(grid)
-        tested = cb.seen_parts(rig, grid, shapes, n, cell.min_pixels)
+        tested = cb.seen_parts(rig, grid, shapes, people, n, cell.min_pixels)
         with monkeypatch.context() as m:
             m.setattr(cb, "could_see", lambda r, s, p: np.ones(len(s), bool))
-            every = cb.seen_parts(rig, grid, shapes, n, cell.min_pixels)
+            every = cb.seen_parts(rig, grid, shapes, people, n, cell.min_pixels)
         np.testing.assert_array_equal(tested, every)
         assert every.any()
 

@@ -33,6 +33,18 @@ class SimWorldParams:
     truth_source: Callable[[str], np.ndarray] | None = None
 
 
+def scene_shapes(
+    scenario: Scenario, t: float, arm: ArmModel, q: np.ndarray, boxes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What the cameras see at ``t`` with the arm at ``q``: the people's and the arm's capsules, their labels, the
+    boxes and theirs (:func:`~cease_model.raycast.render_depth`'s shapes)."""
+    people, labels = scenario.shapes(t)
+    arm_caps = arm_capsules(arm, q)
+    caps = np.concatenate([people, arm_caps])
+    cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
+    return caps, cap_labels, boxes, np.full(len(boxes), BOX_LABEL)
+
+
 class SimWorld:
     def __init__(self, node: Node, params: SimWorldParams, arm: ArmModel) -> None:
         self.node, self.p, self.arm = node, params, arm
@@ -62,22 +74,13 @@ class SimWorld:
 
     def render(self, t: float) -> list[tuple[np.ndarray, np.ndarray]]:
         """Noise-free depth and label images of every rig at time ``t``."""
-        sc = self.p.scenario
-        people, labels = sc.shapes(t)
-        arm_caps = arm_capsules(self.arm, self.q)
-        caps = np.concatenate([people, arm_caps])
-        cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
+        shapes = scene_shapes(self.p.scenario, t, self.arm, self.q, self.p.boxes)
         out = []
-        boxes = self.p.boxes
         for rig in self.p.rigs:
             if self.p.truth_source is not None:
                 self.truth[rig.name] = self.p.truth_source(rig.name)
             rot, centre = rig.geometry.camera_pose(self.truth[rig.name])
-            out.append(
-                render_depth(
-                    rig.camera, rot, centre, caps, cap_labels, boxes, np.full(len(boxes), BOX_LABEL), rig.geometry.far
-                )
-            )
+            out.append(render_depth(rig.camera, rot, centre, *shapes, rig.geometry.far))
         return out
 
     def frame(self) -> None:

@@ -23,15 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from cease_model.depth_processing import arm_capsules
-from cease_model.raycast import render_depth
+from cease_model.raycast import noisy_frame, render_depth
 from services.sim_world.rigs import SimRig, sim_rigs
+from services.sim_world.service import scene_shapes
 
 from ..human import PARTS
 
 MARGIN = np.deg2rad(10.0)  # extra angle of the frustum pre-test (a part far outside the view is not rendered)
 SAMPLES = np.linspace(0.0, 1.0, 5)  # points along each capsule's axis for the pre-test
 AIMS = ("fixed", "servo", "free")
+NO_NOISE = np.zeros((0, 0), np.float32)  # noisy_frame without noise: only its ground-truth counts are used
 
 
 @dataclass(frozen=True)
@@ -79,16 +80,19 @@ def could_see(rig: SimRig, states: np.ndarray, people: np.ndarray) -> np.ndarray
     return (np.arccos(np.clip(cos, -1.0, 1.0)) <= allowed).any(axis=1)
 
 
-def seen_parts(rig: SimRig, states: np.ndarray, scene: tuple, n_parts: int, min_pixels: int) -> np.ndarray:
-    """Per state ``(G, n_parts)``: the part is seen with ≥ ``min_pixels`` pixels. ``scene``: the capsules ``(C, 7)``,
-    their labels, the boxes and their labels, and the people's capsules (for :func:`could_see`)."""
-    caps, labels, boxes, box_labels, people = scene
+def seen_parts(
+    rig: SimRig, states: np.ndarray, shapes: tuple, people: np.ndarray, n_parts: int, min_pixels: int
+) -> np.ndarray:
+    """Per state ``(G, n_parts)``: the part is seen with ≥ ``min_pixels`` pixels, counted as the sim world's ground
+    truth counts them (:func:`~cease_model.raycast.noisy_frame`). ``shapes``: the scene
+    (:func:`~services.sim_world.service.scene_shapes`); ``people``: its people's capsules (for :func:`could_see`)."""
     out = np.zeros((len(states), n_parts), bool)
     for g in np.flatnonzero(could_see(rig, states, people)):
         rot, centre = rig.geometry.camera_pose(states[g])
-        depth, image = render_depth(rig.camera, rot, centre, caps, labels, boxes, box_labels, rig.geometry.far)
-        counts = np.bincount(image[depth >= np.float32(rig.geometry.near)].ravel(), minlength=n_parts + 1)
-        out[g] = counts[1 : n_parts + 1] >= min_pixels
+        depth, image = render_depth(rig.camera, rot, centre, *shapes, rig.geometry.far)
+        counts = np.zeros(n_parts, np.int32)
+        noisy_frame(depth, image, NO_NOISE, *rig.camera.depth_noise_factors(), rig.geometry.near, counts)
+        out[g] = counts >= min_pixels
     return out
 
 
@@ -111,7 +115,9 @@ def reach_filter(value: np.ndarray, shapes: list[tuple[int, int]], reach: list[t
     return maximum_filter(full, size=size, mode="nearest").reshape(value.shape)
 
 
-def hindsight_aims(scores: list[np.ndarray], shapes: list[tuple[int, int]], reach: list[tuple[int, int]]) -> dict:
+def hindsight_aims(
+    scores: list[np.ndarray], shapes: list[tuple[int, int]], reach: list[tuple[int, int]]
+) -> dict[str, int]:
     """Parts-frames seen by the three aims of the module docstring from the per-frame :func:`joint_score`."""
     value = scores[0].astype(np.int64)
     for s in scores[1:]:
@@ -135,29 +141,22 @@ def coverage_bound(
 ) -> dict[str, float]:
     """Coverage ``Avg`` of the ``free``, ``servo`` and ``fixed`` aims over ``duration`` s (``servo_speed`` rad/s per
     axis)."""
-    from services.sim_world.service import ARM_LABEL, BOX_LABEL
-
     n_parts = len(scenario.people) * len(PARTS)
     grids = [aim_grid(r, params) for r in rigs]
-    shapes = [grid_shape(r, params) for r in rigs]
+    grid_shapes = [grid_shape(r, params) for r in rigs]
     spacing = [
-        (r.geometry.upper - r.geometry.lower) / (np.array(shape) - 1) for r, shape in zip(rigs, shapes, strict=True)
+        (r.geometry.upper - r.geometry.lower) / (np.array(shape) - 1)
+        for r, shape in zip(rigs, grid_shapes, strict=True)
     ]
     reach = [tuple(int(k) for k in np.floor(servo_speed * params.every / step + 1e-9)) for step in spacing]
-    box_labels = np.full(len(boxes), BOX_LABEL)
     times = np.arange(0.0, duration, params.every)
     scores = []
-    for t in times:
-        people, labels = scenario.shapes(float(t))
-        arm_caps = arm_capsules(arm, scenario.arm(float(t))[0])
-        caps = np.concatenate([people, arm_caps])
-        cap_labels = np.concatenate([labels, np.full(len(arm_caps), ARM_LABEL)])
-        scene = (caps, cap_labels, boxes, box_labels, people)
-        scores.append(
-            joint_score([seen_parts(r, g, scene, n_parts, min_pixels) for r, g in zip(rigs, grids, strict=True)])
-        )
-    seen = hindsight_aims(scores, shapes, reach)
-    return {k: round(v / max(n_parts * len(times), 1), 4) for k, v in seen.items()}
+    for t in map(float, times):
+        shapes, people = scene_shapes(scenario, t, arm, scenario.arm(t)[0], boxes), scenario.shapes(t)[0]
+        seen = [seen_parts(r, g, shapes, people, n_parts, min_pixels) for r, g in zip(rigs, grids, strict=True)]
+        scores.append(joint_score(seen))
+    total = hindsight_aims(scores, grid_shapes, reach)
+    return {k: round(v / max(n_parts * len(times), 1), 4) for k, v in total.items()}
 
 
 def scene_bound(seed: int, file: str, duration: float, params: BoundParams) -> dict[str, Any]:
