@@ -127,24 +127,38 @@ class Coos:
         p = self.params
         known = ~scene.sces.potential
         pot_x = scene.sces.x[scene.sces.potential]
-        look = self.stalest(scene)
-        points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon, look)
-        if self.rest is not None:
-            points = np.concatenate([points, self.rest[None]])
+        rest = np.zeros((0, 3)) if self.rest is None else self.rest[None]
         tracks = np.concatenate([inp.tcp[None, 1:], np.swapaxes(scene.x[:, known], 0, 1)])
-        targets = [
-            candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps) for r, rig in enumerate(self.rigs)
-        ]
+        targets = []
+        for r, rig in enumerate(self.rigs):
+            look = self.lookout_aims(r, scene)
+            points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon, look)
+            points = np.concatenate([points, rest])
+            targets.append(candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps))
         rows = np.repeat(np.arange(len(self.rigs)), [len(t) for t in targets])  # all rigs in one batch
         lower = np.stack([rig.lower for rig in self.rigs])[rows]
         upper = np.stack([rig.upper for rig in self.rigs])[rows]
         trajs = servo_follow(inp.vision_states[rows], np.concatenate(targets), p.dt, p.servo, lower, upper)
         return np.split(trajs, np.cumsum([len(t) for t in targets])[:-1])
 
-    def stalest(self, scene: Scene) -> np.ndarray:
-        """The ``lookout.aims`` lookout points of the largest weighted staleness now (the ``a_look`` aims)."""
-        stale = -scene.lookout_weights * np.expm1(-scene.lookout_ages / self.params.lookout.tau)
-        return self.lookout[np.argsort(-stale, kind="stable")[: self.params.lookout.aims]]
+    def lookout_aims(self, r: int, scene: Scene) -> np.ndarray:
+        """Rig ``r``'s ``a_look`` aims: up to ``lookout.aims`` lookout points picked greedily, each the one whose aim
+        brings the most weighted staleness ``w_i s_i`` (now) into view that the earlier picks left out."""
+        if not len(self.lookout) or not self.params.lookout.aims:
+            return np.zeros((0, 3))
+        rig = self.rigs[r]
+        value = -scene.lookout_weights * np.expm1(-scene.lookout_ages / self.params.lookout.tau)
+        every = np.broadcast_to(self.lookout, (len(self.lookout), *self.lookout.shape))
+        covers = rig.in_frustum(rig.aim(self.lookout), every) & ~scene.lookout_occluded[r, 0]  # (aim, point)
+        picks = []
+        for _ in range(self.params.lookout.aims):
+            gain = covers @ value
+            best = int(np.argmax(gain))
+            if gain[best] <= 0:
+                break
+            picks.append(best)
+            value = np.where(covers[best], 0.0, value)
+        return self.lookout[picks]
 
     def visibility(self, r: int, trajs: np.ndarray, scene: Scene) -> np.ndarray:
         """``V[c, j, k]``: rig ``r`` on candidate ``c`` sees SCE ``k`` at step ``j + 1`` (frustum, not occluded)."""
