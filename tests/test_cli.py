@@ -39,3 +39,18 @@ def test_bad_arguments_get_a_clear_error(capsys):
     assert "--points" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["bench", "nothing"])
+
+
+def test_every_command_has_a_help_that_prints():
+    """`cease <area> [<command> …] --help` formats for every command (a stray `%` in a help string breaks it)."""
+    import argparse
+
+    from cease_cli.main import build_parser
+
+    def walk(parser: argparse.ArgumentParser, path: str) -> list[str]:
+        parser.format_help()
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        return [path] + [p for s in subs for name, child in s.choices.items() for p in walk(child, f"{path} {name}")]
+
+    paths = walk(build_parser(), "cease")
+    assert {"cease bench ros2", "cease experiment campaign", "cease arm"} <= set(paths)

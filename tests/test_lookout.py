@@ -30,7 +30,7 @@ def test_points_ring_the_base_and_keep_off_the_boxes() -> None:
     assert np.all(every[:, 2] == ON.height)
     kept = lookout_points(ON, TABLE)
     on_table = (every[:, 0] >= -0.4) & (every[:, 0] <= 0.8) & (np.abs(every[:, 1]) <= 1.0)
-    assert 0 < on_table.sum() and len(kept) == len(every) - on_table.sum()
+    assert on_table.sum() > 0 and len(kept) == len(every) - on_table.sum()
     inside = (kept[:, 0] >= -0.4) & (kept[:, 0] <= 0.8) & (np.abs(kept[:, 1]) <= 1.0)
     assert not inside.any()
 
@@ -75,8 +75,9 @@ def test_term_rewards_looking_at_stale_points_and_is_off_at_weight_zero(rng) -> 
     np.testing.assert_allclose(double, 2 * term[:2])
     assert not lookout_term(np.stack([none]), ages, weights, 0.1, 0.9, LookoutParams()).any()
     # a point nobody can reach soon weighs less
-    near, far = lookout_term(np.stack([none]), ages, weights, 0.1, 0.9, ON), lookout_term(
-        np.stack([none]), ages, 0.5 * weights, 0.1, 0.9, ON
+    near, far = (
+        lookout_term(np.stack([none]), ages, weights, 0.1, 0.9, ON),
+        lookout_term(np.stack([none]), ages, 0.5 * weights, 0.1, 0.9, ON),
     )
     assert near < far < 0
 

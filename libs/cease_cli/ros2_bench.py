@@ -31,7 +31,7 @@ CELL = "bench"
 
 
 def register(kinds: argparse._SubParsersAction) -> None:
-    p = kinds.add_parser("ros2", help="ROS 2 bridge: CPU %, bytes/s and added latency joint_state → /joint_states")
+    p = kinds.add_parser("ros2", help="ROS 2 bridge: CPU %%, bytes/s and added latency joint_state → /joint_states")
     p.add_argument("--duration", type=float, default=10.0, help="seconds measured (after a 2 s warm-up)")
     p.add_argument("--points", type=int, default=5000, help="points per obstacle cloud (default 5000)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
