@@ -158,3 +158,12 @@ def test_a_cell_file_and_a_sweep_can_set_it() -> None:
         build(CoosParams, {"lookout": {"nope": 1.0}}, "coos")
     swept = cell_overrides({"lookout.weight": 3.0, "lookout.aims": 2.0})["coos_params"]
     assert swept.lookout.weight == 3.0 and swept.lookout.aims == 2 and isinstance(swept.lookout.aims, int)
+
+
+def test_term_is_the_staleness_rollout_compiled(rng) -> None:
+    b, n, m, dt, gamma = 9, 10, 13, 0.1, 0.9
+    seen = rng.random((b, n, m)) < 0.3
+    ages, weights = rng.uniform(0.0, 6.0, m), rng.uniform(0.2, 1.0, m)
+    ages[0] = NEVER
+    want = -ON.weight * (plan_staleness(seen, ages, dt, ON.tau) @ (weights / m)) @ gamma ** np.arange(1, n + 1)
+    np.testing.assert_allclose(lookout_term(seen, ages, weights, dt, gamma, ON), want, rtol=1e-12, atol=1e-12)

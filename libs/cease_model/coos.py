@@ -95,8 +95,9 @@ class Coos:
             if m
             else np.zeros((len(self.rigs), p.steps, 0), bool)
         )
-        ages = np.full(m, NEVER) if inp.lookout_ages is None else as_finite("lookout_ages", inp.lookout_ages, (m,))
-        check_range("lookout_ages", ages, 0.0, NEVER)
+        ages = np.full(m, NEVER)  # the ages reach only a planner with lookout points
+        if m and inp.lookout_ages is not None:
+            ages = check_range("lookout_ages", as_finite("lookout_ages", inp.lookout_ages, (m,)), 0.0, NEVER)
         weights = lookout_weights(self.lookout, caps, p.a_max, p.margin, p.revisit_tau)
         return x, occluded, ages, weights
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .checks import as_finite, check_positive
@@ -93,11 +94,31 @@ def plan_staleness(seen: np.ndarray, ages: np.ndarray, dt: float, tau: float) ->
     return -np.expm1(-age / tau)
 
 
+@numba.njit(cache=True)
+def _stale_kernel(seen, fresh, weights, decay, discount, out):  # pragma: no cover - compiled
+    """``Σ_i w_i Σ_j γʲ s_ij`` per plan with ``1 − s = exp(−a/τ)`` carried step to step: 1 where seen, else times
+    ``decay = exp(−Δt/τ)`` (no exponential in the loop)."""
+    b, n, m = seen.shape
+    for c in range(b):
+        total = 0.0
+        for i in range(m):
+            e, acc = fresh[i], 0.0
+            for j in range(n):
+                e = 1.0 if seen[c, j, i] else e * decay
+                acc += discount[j] * (1.0 - e)
+            total += weights[i] * acc
+        out[c] = total
+
+
 def lookout_term(
     seen: np.ndarray, ages: np.ndarray, weights: np.ndarray, dt: float, gamma: float, params: LookoutParams
 ) -> np.ndarray:
-    """``−κ Σ_j γʲ mean_i w_i s_ij`` per plan ``(B,)`` (the module docstring)."""
-    if not seen.shape[-1]:
-        return np.zeros(len(seen))
-    stale = plan_staleness(seen, ages, dt, params.tau) @ (weights / seen.shape[-1])  # (B, n)
-    return -params.weight * stale @ (gamma ** np.arange(1, seen.shape[1] + 1))
+    """``−κ Σ_j γʲ mean_i w_i s_ij`` per plan ``(B,)`` (the module docstring; :func:`plan_staleness`, compiled)."""
+    b, n, m = seen.shape
+    out = np.zeros(b)
+    if m and params.weight > 0:
+        fresh = np.exp(-np.asarray(ages, float) / params.tau)
+        discount = gamma ** np.arange(1, n + 1)
+        decay = float(np.exp(-dt / params.tau))
+        _stale_kernel(np.ascontiguousarray(seen, dtype=bool), fresh, np.asarray(weights, float), decay, discount, out)
+    return -params.weight / max(m, 1) * out
