@@ -14,7 +14,6 @@ import numpy as np
 
 from cease_model.arm import ArmModel, load_jaka_zu7
 from cease_model.coos import Coos
-from cease_model.lookout import lookout_points
 from cease_model.policies import working_volume_centre
 from cease_model.safe_region import SafeRegionGrid
 from cease_runtime import grid_cache
@@ -69,8 +68,7 @@ class Assembly:
     def coos(self) -> Coos:
         names = self.cell.rig_names
         rigs, grids = tuple(self.cell.rig(n).geometry for n in names), tuple(self.grids[n] for n in names)
-        lookout = lookout_points(self.cell.coos.lookout, self.cell.boxes)
-        return Coos(rigs, grids, self.cell.coos, rest=self.fixed_point, lookout=lookout)
+        return Coos(rigs, grids, self.cell.coos, rest=self.fixed_point)
 
     @property
     def planner(self) -> bool:

@@ -18,9 +18,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     coos.add_argument("--cycles", type=int, default=200, help="timed cycles (default 200)")
     coos.add_argument("--warmup", type=int, default=10, help="untimed cycles first (default 10)")
     coos.add_argument("--seed", type=int, default=0)
-    coos.add_argument(
-        "--lookout", type=float, default=0.0, help="also time it with lookout points at this weight (default 0: not)"
-    )
     coos.add_argument("--json", action="store_true", help="print one JSON object")
     coos.set_defaults(run=run_coos)
     pipeline_bench.register(kinds)
@@ -56,15 +53,13 @@ def run_coos(args: argparse.Namespace) -> int:
     module = source_tree_module("coos_reference")
     if module is not None:
         planners["reference"] = module.ReferenceCoos(coos.rigs, coos.grids, coos.params)
-    if args.lookout > 0:
-        planners["lookout"], inputs = lookout_planner(coos, inputs, args.lookout, args.seed)
     times: dict[str, list[float]] = {k: [] for k in planners}
     plans: dict[str, list] = {k: [] for k in planners}
     for i in range(args.warmup + args.cycles):
         inp = inputs[i % len(inputs)]
         for name in planners if i % 2 == 0 else reversed(planners):
             t0 = time.perf_counter()
-            plan = planners[name].plan(inp)  # the ages only reach a planner with lookout points
+            plan = planners[name].plan(inp)
             dt = time.perf_counter() - t0
             if i >= args.warmup:
                 times[name].append(dt * 1e3)
@@ -91,8 +86,6 @@ def run_coos(args: argparse.Namespace) -> int:
         result["reference"] = figures("reference")
         result["speedup"] = round(result["reference"]["median_ms"] / result["median_ms"], 2)
         result["identical_plans"] = same
-    if "lookout" in planners:
-        result["lookout"] = figures("lookout") | {"weight": args.lookout, "points": len(planners["lookout"].lookout)}
     if args.json:
         print(json.dumps(result))
         return 0
@@ -108,30 +101,7 @@ def run_coos(args: argparse.Namespace) -> int:
             f"p99 {old['p99_ms']:.2f} ms, {old['candidates']} candidates; speed-up {result['speedup']:.2f}×, "
             f"plans {'identical' if result['identical_plans'] else 'DIFFERENT'} on all {result['cycles']} cycles"
         )
-    if "lookout" in result:
-        look = result["lookout"]
-        print(
-            f"with {look['points']} lookout points at weight {look['weight']:g} (same run, interleaved): median "
-            f"{look['median_ms']:.2f} ms, p99 {look['p99_ms']:.2f} ms, {look['candidates']} candidates"
-        )
     return 0
-
-
-def lookout_planner(coos, inputs: list, weight: float, seed: int) -> tuple[object, list]:
-    """``coos`` with the lookout points of the campaign's cell (its table) at ``weight``, and ``inputs`` with seeded
-    ages (0–5 s)."""
-    from dataclasses import replace
-
-    from cease_model.coos import Coos
-    from cease_model.lookout import lookout_points
-    from cease_sim.campaign.scenes import CELL
-
-    params = replace(coos.params, lookout=replace(coos.params.lookout, weight=weight))
-    boxes = np.array([[*b["min"], *b["max"]] for b in CELL["boxes"]])
-    points = lookout_points(params.lookout, boxes)
-    rng = np.random.default_rng(seed)
-    aged = [replace(inp, lookout_ages=rng.uniform(0.0, 5.0, len(points))) for inp in inputs]
-    return Coos(coos.rigs, coos.grids, params, lookout=points), aged
 
 
 def register_servo(kinds: argparse._SubParsersAction) -> None:

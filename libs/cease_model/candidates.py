@@ -1,9 +1,9 @@
 """Candidate vision trajectories for COOS (``genStates``/``genTrajs``, DESIGN.md §8.9).
 
 Aim points come from the three actions — ``a_traj`` (the end effector along the arm's future path), ``a_obs``
-(predicted SCE positions) and ``a_safe`` (potential SCEs) — with issue 15's ``a_look`` (stale lookout points), and
-become per-step target vision states in four families: hold, go-and-dwell, A-then-B, track. A speed- and
-acceleration-limited servo follower turns targets into trajectories, so every candidate is feasible for the heads.
+(predicted SCE positions) and ``a_safe`` (potential SCEs) — and become per-step target vision states in four
+families: hold, go-and-dwell, A-then-B, track. A speed- and acceleration-limited servo follower turns targets into
+trajectories, so every candidate is feasible for the heads.
 """
 
 from __future__ import annotations
@@ -75,27 +75,19 @@ def servo_follow(
 
 
 def aim_points(
-    tcp: np.ndarray,
-    sce_x: np.ndarray,
-    sce_v: np.ndarray,
-    potential_x: np.ndarray,
-    horizon: float,
-    lookout_x: np.ndarray | None = None,
+    tcp: np.ndarray, sce_x: np.ndarray, sce_v: np.ndarray, potential_x: np.ndarray, horizon: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Aim points of the action set in priority order and their kind (0 ``a_traj``, 3 ``a_look``, 1 ``a_obs``, 2
-    ``a_safe``).
+    """Aim points of the action set and their kind (0 ``a_traj``, 1 ``a_obs``, 2 ``a_safe``).
 
-    ``a_traj``: TCP now, at mid-horizon and at the end; ``a_look``: the stalest lookout points
-    (:mod:`cease_model.lookout`, none by default); ``a_obs``: each known SCE now and predicted at mid-horizon;
+    ``a_traj``: TCP now, at mid-horizon and at the end; ``a_obs``: each known SCE now and predicted at mid-horizon;
     ``a_safe``: each potential SCE's position.
     """
     n = len(tcp) - 1
     traj = tcp[[0, n // 2, n]]
-    look = np.zeros((0, 3)) if lookout_x is None else lookout_x
     obs = np.concatenate([sce_x, sce_x + 0.5 * horizon * sce_v]) if len(sce_x) else np.zeros((0, 3))
-    points = np.concatenate([traj, look, obs, potential_x])
-    counts = [len(traj), len(look), len(obs), len(potential_x)]
-    return points, np.repeat([0, 3, 1, 2], counts)
+    points = np.concatenate([traj, obs, potential_x])
+    kind = np.concatenate([np.zeros(len(traj)), np.ones(len(obs)), np.full(len(potential_x), 2)]).astype(int)
+    return points, kind
 
 
 def distinct_aims(rig: RigGeometry, points: np.ndarray, max_aims: int, min_angle: float) -> np.ndarray:

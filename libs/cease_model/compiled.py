@@ -15,7 +15,6 @@ from .coos import Coos, CoosParams, PlanningInput
 from .depth_processing import back_project, part_measurements, visible_cells, voxel_downsample
 from .detector_model import person_sizes
 from .link_kernels import PointIndex, broad_phase
-from .lookout import LookoutParams, lookout_points
 from .octree import OccupancyMap, OctreeParams
 from .raycast import noisy_frame, render_depth
 from .rig import RigGeometry
@@ -49,12 +48,11 @@ def warm_up() -> None:
 
 def warm_up_coos() -> None:
     """Compile (or load from the cache) the kernels of both modules by planning one small cycle (30° grids, two
-    SCEs, one at rest, potential SCEs and a ring of lookout points); for :func:`warm_up`, so that service processes do
+    SCEs, one at rest, and potential SCEs); for :func:`warm_up`, so that service processes do
     not all compile them at once."""
     rigs = default_rigs()
     grids = tuple(SafeRegionGrid(r, resolution=np.deg2rad(30.0)) for r in rigs)
-    look = LookoutParams(weight=1.0, outer=1.0)
-    coos = Coos(rigs, grids, CoosParams(lookout=look), lookout=lookout_points(look, np.zeros((0, 6))))
+    coos = Coos(rigs, grids, CoosParams())
     caps = np.tile([0.2, 0.0, 0.1, 0.5, 0.0, 0.4, 0.06], (coos.params.steps + 1, 2, 1))
     regions = tuple(t_s(initial_safe_region(g, 3.0), g, 2.0, 1.0, np.full(g.size, np.nan)) for g in grids)
     x, v, zero = (

@@ -6,26 +6,106 @@ camera sees it (frustum and no occlusion by the arm). Both rigs are chosen joint
 Issue 15: a look finds a part only with probability ``p_detect`` (the rollout takes the expectation,
 :func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O = p_detect``), and a known SCE out of the arm's
 reach within the horizon adds ``ln(1 − w (1 − O)(1 − u))`` to J with ``w`` its :meth:`Coos.revisit` weight (not to
-the CPE), so every tracked part is revisited; and J gains the lookout term (:mod:`cease_model.lookout`) for the
-places people come from; ``p_detect = 1``, ``revisit_tau = 0`` and lookout weight 0 is the paper's objective.
+the CPE), so every tracked part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
-from .candidates import aim_points, candidate_targets, servo_follow
-from .checks import as_finite, check_range
+from .candidates import ServoLimits, aim_points, candidate_targets, servo_follow
+from .checks import as_finite, check_positive
 from .coos_kernels import frustum_visibility, risk_kernel, risk_memo, smoothness_kernel
-from .coos_types import CoosParams, PlanningInput, Scene, VisionPlan
 from .cpe import collision_steps, reach_time, revisit_weight, worst_case_steps
 from .geometry import angle_between, capsule_clearance, unit
-from .lookout import NEVER, lookout_term, lookout_weights
 from .oue import invalid_observation_covariance
 from .rig import RigGeometry
-from .safe_region import SafeRegionGrid, spawn_potentials
+from .safe_region import PotentialParams, SafeRegionGrid, SafeRegionUpdate, spawn_potentials
 from .sce import COV_O, COV_V, COV_X, SCEs, chi2_3_cdf
 from .scene_kernels import occluded_steps
+
+
+@dataclass(frozen=True)
+class CoosParams:
+    """COOS parameters (defaults: DESIGN.md §9)."""
+
+    horizon: float = 1.0
+    steps: int = 10
+    gamma: float = 0.9
+    alpha: float = 0.9
+    smooth_sigma: float = 0.35
+    a_max: float = 5.0
+    r_p: float = 0.1
+    r_o: float = 0.5
+    meas_sigma: float = 0.03
+    margin: float = 0.05
+    eps: float = 1e-6
+    d_max: float = 3.0
+    rounds: int = 3
+    p_detect: float = 1.0  # chance a look finds a part in view (the detector's; 1: the paper's perfect detector)
+    revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
+    rest_bias: float = 0.0  # per rad: J's preference for looking at the planner's rest point where risk ties (0: off)
+    potentials: PotentialParams = field(default_factory=PotentialParams)
+    servo: ServoLimits = field(default_factory=ServoLimits)
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "smooth_sigma", "a_max", "r_p", "r_o", "meas_sigma", "eps", "d_max"):
+            check_positive(f"coos.{name}", getattr(self, name))
+        if self.steps < 1 or self.rounds < 1:
+            raise ValueError(f"coos.steps/rounds: must be ≥ 1, got {self.steps}, {self.rounds}")
+        if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0 or self.rest_bias < 0.0:
+            raise ValueError(
+                f"coos.p_detect in (0, 1], revisit_tau and rest_bias ≥ 0: got {self.p_detect}, {self.revisit_tau}, "
+                f"{self.rest_bias}"
+            )
+        for name in ("gamma", "alpha"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"coos.{name}: must be in (0, 1], got {getattr(self, name)}")
+
+    @property
+    def dt(self) -> float:
+        return self.horizon / self.steps
+
+
+@dataclass(frozen=True)
+class PlanningInput:
+    """What a policy plans from: current vision states ``(R, 2)``, the arm's capsules ``(n + 1, C, 7)`` and TCP
+    ``(n + 1, 3)`` along its planned trajectory at ``t_j = j Δt``, the known SCEs and each rig's safe region."""
+
+    vision_states: np.ndarray
+    arm_caps: np.ndarray
+    tcp: np.ndarray
+    sces: SCEs
+    safe_regions: tuple[SafeRegionUpdate, ...]
+
+
+@dataclass(frozen=True)
+class VisionPlan:
+    """A vision-state trajectory per rig ``(R, n + 1, 2)`` at ``times``, its objective and CPE per interval."""
+
+    times: np.ndarray
+    states: np.ndarray
+    objective: float
+    cpe: np.ndarray
+    candidates: int
+    potentials: int
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything about one planning cycle that no candidate changes (computed once per cycle)."""
+
+    sces: SCEs
+    x: np.ndarray  # (n, K, 3) nominal positions at t_1..t_n
+    l_nominal: np.ndarray  # (n, K)
+    l_worst: np.ndarray  # (n, K)
+    occluded: np.ndarray  # (R, n, K)
+    lam_x: np.ndarray  # (K,)
+    lam_v: np.ndarray  # (K,)
+    p_orient: np.ndarray  # (2, K): orientation certainty factor if unobserved / observed
+    reach: np.ndarray  # (K,): revisit weight (cpe.revisit_weight), 0 for potential SCEs
 
 
 class Coos:
@@ -37,18 +117,14 @@ class Coos:
         grids: tuple[SafeRegionGrid, ...],
         params: CoosParams,
         rest: np.ndarray | None = None,
-        lookout: np.ndarray | None = None,
     ) -> None:
         """``rest``: a world point to look at when nothing else lowers the risk (with ``rest_bias``; the cell's
-        working-volume centre, the ``fixed`` baseline's aim); ``lookout``: the lookout points ``(M, 3)``
-        (:func:`~cease_model.lookout.lookout_points`, used with a lookout weight above 0)."""
+        working-volume centre, the ``fixed`` baseline's aim)."""
         if len(rigs) != len(grids) or not rigs:
             raise ValueError(f"rigs/grids: need one grid per rig, got {len(rigs)} rigs and {len(grids)} grids")
         self.rigs, self.grids, self.params = rigs, grids, params
         self.rest = None if rest is None or params.rest_bias == 0.0 else as_finite("rest", rest, (3,))
         self.rest_axes = None if self.rest is None else [unit(self.rest - rig.position) for rig in rigs]
-        on = lookout is not None and params.lookout.weight > 0
-        self.lookout = as_finite("lookout", lookout, (None, 3)) if on else np.zeros((0, 3))
 
     # -- per-cycle precomputation -------------------------------------------------------------------------------
     def check_input(self, inp: PlanningInput) -> None:
@@ -82,35 +158,7 @@ class Coos:
         blocks = np.stack([sces.cov[:, COV_X], sces.cov[:, COV_V], so_unobserved, sces.cov[:, COV_O]])
         lam_x, lam_v, *lam_o = np.linalg.eigvalsh(blocks)[..., -1]
         p_orient = chi2_3_cdf(p.r_o**2 / np.stack(lam_o))
-        revisit = self.revisit(sces, caps)
-        return Scene(sces, x, l_nom, l_worst, occluded, lam_x, lam_v, p_orient, revisit, *self.lookout_scene(inp, caps))
-
-    def lookout_scene(self, inp: PlanningInput, caps: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The lookout points per step, hidden by the arm per rig and step, their ages and weights
-        (:mod:`cease_model.lookout`)."""
-        p, m = self.params, len(self.lookout)
-        x = np.ascontiguousarray(np.broadcast_to(self.lookout, (p.steps, m, 3)))
-        occluded = (
-            np.stack([occluded_steps(rig.position, x, caps) for rig in self.rigs])
-            if m
-            else np.zeros((len(self.rigs), p.steps, 0), bool)
-        )
-        ages = np.full(m, NEVER)  # the ages reach only a planner with lookout points
-        if m and inp.lookout_ages is not None:
-            ages = check_range("lookout_ages", as_finite("lookout_ages", inp.lookout_ages, (m,)), 0.0, NEVER)
-        weights = lookout_weights(self.lookout, caps, p.a_max, p.margin, p.revisit_tau)
-        return x, occluded, ages, weights
-
-    def lookout_seen(self, states: np.ndarray, caps: np.ndarray) -> np.ndarray:
-        """Which lookout points ``(M,)`` some rig in vision ``states (R, 2)`` has in view now, not hidden by the
-        arm (``caps (C, 7)``) — what resets their ages (:func:`~cease_model.lookout.advance_ages`)."""
-        seen = np.zeros(len(self.lookout), bool)
-        if not len(self.lookout):
-            return seen
-        for r, rig in enumerate(self.rigs):
-            hidden = occluded_steps(rig.position, self.lookout[None], np.ascontiguousarray(caps, dtype=float)[None])
-            seen |= rig.in_frustum(states[r], self.lookout) & ~hidden[0]
-        return seen
+        return Scene(sces, x, l_nom, l_worst, occluded, lam_x, lam_v, p_orient, self.revisit(sces, caps))
 
     def revisit(self, sces: SCEs, caps: np.ndarray) -> np.ndarray:
         """Each known SCE's revisit weight: :func:`~cease_model.cpe.revisit_weight` of its soonest reach of the
@@ -128,58 +176,29 @@ class Coos:
         p = self.params
         known = ~scene.sces.potential
         pot_x = scene.sces.x[scene.sces.potential]
-        rest = np.zeros((0, 3)) if self.rest is None else self.rest[None]
+        points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon)
+        if self.rest is not None:
+            points = np.concatenate([points, self.rest[None]])
         tracks = np.concatenate([inp.tcp[None, 1:], np.swapaxes(scene.x[:, known], 0, 1)])
-        targets = []
-        for r, rig in enumerate(self.rigs):
-            look = self.lookout_aims(r, scene)
-            points, _ = aim_points(inp.tcp, scene.sces.x[known], scene.sces.v[known], pot_x, p.horizon, look)
-            points = np.concatenate([points, rest])
-            targets.append(candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps))
+        targets = [
+            candidate_targets(rig, inp.vision_states[r], points, tracks, p.steps) for r, rig in enumerate(self.rigs)
+        ]
         rows = np.repeat(np.arange(len(self.rigs)), [len(t) for t in targets])  # all rigs in one batch
         lower = np.stack([rig.lower for rig in self.rigs])[rows]
         upper = np.stack([rig.upper for rig in self.rigs])[rows]
         trajs = servo_follow(inp.vision_states[rows], np.concatenate(targets), p.dt, p.servo, lower, upper)
         return np.split(trajs, np.cumsum([len(t) for t in targets])[:-1])
 
-    def lookout_aims(self, r: int, scene: Scene) -> np.ndarray:
-        """Rig ``r``'s ``a_look`` aims: up to ``lookout.aims`` lookout points picked greedily, each the one whose aim
-        brings the most weighted staleness ``w_i s_i`` (now) into view that the earlier picks left out."""
-        if not len(self.lookout) or not self.params.lookout.aims:
-            return np.zeros((0, 3))
-        rig = self.rigs[r]
-        value = -scene.lookout_weights * np.expm1(-scene.lookout_ages / self.params.lookout.tau)
-        every = np.broadcast_to(self.lookout, (len(self.lookout), *self.lookout.shape))
-        covers = rig.in_frustum(rig.aim(self.lookout), every) & ~scene.lookout_occluded[r, 0]  # (aim, point)
-        picks = []
-        for _ in range(self.params.lookout.aims):
-            gain = covers @ value
-            best = int(np.argmax(gain))
-            if gain[best] <= 0:
-                break
-            picks.append(best)
-            value = np.where(covers[best], 0.0, value)
-        return self.lookout[picks]
-
     def visibility(self, r: int, trajs: np.ndarray, scene: Scene) -> np.ndarray:
         """``V[c, j, k]``: rig ``r`` on candidate ``c`` sees SCE ``k`` at step ``j + 1`` (frustum, not occluded)."""
-        return self._visible(r, trajs, scene.x, scene.occluded)
-
-    def lookout_visibility(self, r: int, trajs: np.ndarray, scene: Scene) -> np.ndarray:
-        """``V[c, j, i]``: rig ``r`` on candidate ``c`` sees lookout point ``i`` at step ``j + 1``."""
-        return self._visible(r, trajs, scene.lookout_x, scene.lookout_occluded)
-
-    def _visible(self, r: int, trajs: np.ndarray, x: np.ndarray, occluded: np.ndarray) -> np.ndarray:
-        """Rig ``r`` on each candidate sees point ``x[j, k]`` at step ``j + 1``: in the frustum and not
-        ``occluded[r, j, k]``."""
         rig = self.rigs[r]
         if not rig.level:
-            return rig.in_frustum(trajs[:, 1:], x[None]) & ~occluded[r][None]
+            return rig.in_frustum(trajs[:, 1:], scene.x[None]) & ~scene.occluded[r][None]
         tan_h, tan_v = float(np.tan(rig.fov_h / 2)), float(np.tan(rig.fov_v / 2))
-        rel = x - rig.position
+        rel = scene.x - rig.position
         trajs = np.ascontiguousarray(trajs, dtype=float)
         camera = (rig.yaw, rig.camera_offset, rig.near, rig.far, tan_h, tan_v)
-        return frustum_visibility(trajs, rel, occluded[r], *camera)  # rig.in_frustum, compiled
+        return frustum_visibility(trajs, rel, scene.occluded[r], *camera)  # rig.in_frustum, compiled
 
     # -- objective ----------------------------------------------------------------------------------------------
     def rest_term(self, r: int, trajs: np.ndarray) -> np.ndarray:
@@ -226,11 +245,6 @@ class Coos:
         const = (p.p_detect, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
         return risk_kernel(vis, other, *args, scene.reach, *const)
 
-    def lookout_score(self, seen: np.ndarray, scene: Scene) -> np.ndarray:
-        """The lookout term of J per candidate (:func:`~cease_model.lookout.lookout_term`; 0 without points)."""
-        p = self.params
-        return lookout_term(seen, scene.lookout_ages, scene.lookout_weights, p.dt, p.gamma, p.lookout)
-
     # -- search -------------------------------------------------------------------------------------------------
     def plan(self, inp: PlanningInput) -> VisionPlan:
         """Alg. 1: evaluate candidates and keep the best (``bestJ`` starts at −∞, DESIGN.md §8.1)."""
@@ -242,7 +256,6 @@ class Coos:
         """Coordinate ascent over the rigs' candidate sets: each round re-picks every rig's best candidate given the
         others' current picks (start: each rig's first candidate). Monotone in J; stops when no pick changes."""
         vis = [self.visibility(r, t, scene) for r, t in enumerate(trajs)]
-        look = [self.lookout_visibility(r, t, scene) for r, t in enumerate(trajs)]
         smooth = [self.smoothness(r, t) + self.rest_term(r, t) for r, t in enumerate(trajs)]
         memo = self._memo(scene)
         rigs = range(len(trajs))
@@ -258,14 +271,11 @@ class Coos:
                     continue
                 seen_with[r] = others
                 other = np.zeros(vis[r].shape[1:], bool)
-                other_look = np.zeros(look[r].shape[1:], bool)
                 for o in rigs:
                     if o != r:
                         other |= vis[o][choice[o]]
-                        other_look |= look[o][choice[o]]
                 risk, cpe = self._risk(vis[r], other, scene, memo)
-                total = risk + self.lookout_score(look[r] | other_look, scene)
-                total += smooth[r] + sum(smooth[o][choice[o]] for o in rigs if o != r)
+                total = risk + smooth[r] + sum(smooth[o][choice[o]] for o in rigs if o != r)
                 evaluated += len(total)
                 pick = choice[r] if total[choice[r]] >= total.max() else int(np.argmax(total))
                 changed |= pick != choice[r]

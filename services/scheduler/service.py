@@ -4,8 +4,7 @@ plan, and publishes a vision-state trajectory per rig.
 Event-driven (issue 16): it plans as soon as new SCEs arrive, at most ``rate_hz`` times a second (the first SCEs at
 least 0.75 of a period after the last plan; on Zenoh a backlog keeps only the newest SCEs), and a heartbeat every
 half period plans when there was no plan for 1.1 periods (the tracker late: the commands keep coming every 160 ms
-at most, inside the watchdog's 180 ms, and the arm's plan still moves the TCP policy's target). Each plan first ages
-the lookout points (:mod:`cease_model.lookout`) and resets those the heads' reported angles have in view."""
+at most, inside the watchdog's 180 ms, and the arm's plan still moves the TCP policy's target)."""
 
 from __future__ import annotations
 
@@ -15,7 +14,6 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.coos import Coos, PlanningInput
-from cease_model.lookout import NEVER, advance_ages
 from cease_model.policies import make_policy
 from cease_model.safe_region import SafeRegionUpdate
 from cease_model.sce import SCEs
@@ -40,7 +38,6 @@ class Scheduler:
         self.plan: tuple[int, float, np.ndarray] | None = None
         self.frame_stamp_ns = -1
         self.planned = -np.inf  # s: when the last plan went out
-        self.lookout_ages = np.full(len(coos.lookout), NEVER)  # s since each lookout point was in view
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
         node.subscribe("arm_driver", "main", "arm_plan", "cease/arm_plan/v1", self.on_plan, QoS.COMMAND)
@@ -90,19 +87,14 @@ class Scheduler:
         if self.plan is None or len(self.angles) < len(self.p.rigs) or len(self.regions) < len(self.p.rigs):
             return
         now = self.node.now_ns()
-        elapsed, self.planned = now * 1e-9 - self.planned, now * 1e-9
+        self.planned = now * 1e-9
         q = self.horizon_configurations(now)
-        states = np.stack([self.angles[r] for r in self.p.rigs])
-        caps = self.arm.capsule_segments(q)
-        seen = self.coos.lookout_seen(states, caps[0])
-        self.lookout_ages = advance_ages(self.lookout_ages, seen, elapsed)
         inp = PlanningInput(
-            vision_states=states,
-            arm_caps=caps,
+            vision_states=np.stack([self.angles[r] for r in self.p.rigs]),
+            arm_caps=self.arm.capsule_segments(q),
             tcp=self.arm.tcp_positions(q),
             sces=self.sces,
             safe_regions=tuple(self.regions[r] for r in self.p.rigs),
-            lookout_ages=self.lookout_ages,
         )
         plan = self.policy.plan(inp)
         for r, rig in enumerate(self.p.rigs):

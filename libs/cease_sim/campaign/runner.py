@@ -31,13 +31,12 @@ class Job:
 
 def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
-    fields (and its potentials' ``potentials.<field>``, its lookout's ``lookout.<field>``) replaced, ``ssm`` from
-    the campaign's :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>`` replaced (``ssm.off=1``:
-    none), the tracker's ``tracker.<field>``, the arm planner's ``planner.<field>`` (its ``PlannerParams``), and the
-    ``Cell`` fields (cast to their type); an unknown name raises ``ValueError``."""
+    fields (and its potentials' ``potentials.<field>``) replaced, ``ssm`` from the campaign's
+    :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>`` replaced (``ssm.off=1``: none), the tracker's
+    ``tracker.<field>``, the arm planner's ``planner.<field>`` (its ``PlannerParams``), and the ``Cell`` fields (cast
+    to their type); an unknown name raises ``ValueError``."""
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
-    from cease_model.lookout import LookoutParams
     from cease_model.planning import PlannerParams
     from cease_model.safe_region import PotentialParams
     from cease_model.ssm import SsmParams
@@ -49,7 +48,6 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
         "ssm.": {*SsmParams.__dataclass_fields__, "off"},
         "tracker.": set(TrackerParams.__dataclass_fields__),
         "potentials.": set(PotentialParams.__dataclass_fields__),
-        "lookout.": set(LookoutParams.__dataclass_fields__),
         "planner.": set(PlannerParams.__dataclass_fields__),
     }
     group = {p: {k[len(p) :]: v for k, v in params.items() if k.startswith(p)} for p in known}
@@ -68,10 +66,9 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in ssm.items() if k != "off"}
     out["ssm"] = None if ssm.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
     wanted = {k: type(getattr(DEFAULT_COOS, k))(v) for k, v in params.items() if k in coos}
-    for name in ("potentials", "lookout"):
-        nested = getattr(DEFAULT_COOS, name)
-        if group[f"{name}."]:
-            wanted[name] = replace(nested, **{k: type(getattr(nested, k))(v) for k, v in group[f"{name}."].items()})
+    pots = DEFAULT_COOS.potentials
+    if group["potentials."]:
+        wanted["potentials"] = replace(pots, **{k: type(getattr(pots, k))(v) for k, v in group["potentials."].items()})
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
 
