@@ -179,3 +179,28 @@ def test_the_directed_step_is_the_step_with_every_point_an_envelope():
         assert scale == ssm_reference.step(envelopes, points, age, owner, caps, ahead, dt, t_s, P)
         seen.add("stop" if scale == 0 else "slow" if scale < 1 else "free")
     assert seen == {"stop", "slow", "free"}
+
+
+def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance():
+    """A still part's point 6 cm from a link that slides along its own axis (no approach): beyond the self filter's
+    5 cm padding the directed form lets the link slide on; with ``C`` = the padding for the points, the hand that
+    may reach unseen into the padding stops it. An unmonitored point's sphere starts at the padding too."""
+    from cease_model.ssm import directed_step
+
+    campaign = replace(P, c=0.0, z=0.02, a_h=2.0, k_sigma=1.0)
+    link = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.05]])
+    sliding = link + [[0.01, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0]]
+    still = (np.zeros((1, 2, 3)) + [0.5, 0.3, 0.0], np.zeros((1, 2, 3)), np.array([0.05]), np.zeros(1), np.zeros(1))
+    point = np.array([[0.5, 0.11, 0.0]])  # 6 cm off the link's surface, inside the track's grown envelope
+    for intrusion, expected in ((0.0, 1.0), (0.05, 0.0)):
+        cloud = with_cloud_points(still, point, np.zeros(1), np.array([0]), 1.6, intrusion)
+        assert directed_step(*cloud.at(0.0), link, sliding, 0.01, 0.05, campaign) == expected
+    loose = with_cloud_points(still, point, np.zeros(1), np.array([-1]), 1.6, 0.05).at(0.1)
+    np.testing.assert_allclose(loose[1][1], [0.05 + 0.16])
+
+
+def test_the_driver_takes_the_intrusion_distance_from_its_self_filter():
+    node = Node(LockstepTransport(), "t", "arm_driver", "main")
+    on = ArmDriverParams(ssm=replace(P, cloud_intrusion=True), paddings=(0.03, 0.07))
+    assert sim_driver(node, ARM, START, LIMITS, on).intrusion == 0.07
+    assert sim_driver(node, ARM, START, LIMITS, replace(on, ssm=P)).intrusion == 0.0

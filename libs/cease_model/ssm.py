@@ -47,6 +47,7 @@ class SsmParams:
     explained: float = 0.1  # m: a cloud point this near an SCE envelope (grown by own_sigma k_sigma σ) is that part's
     own_sigma: float = 1.0  # share of an envelope's k_sigma σ_x growth that still makes a cloud point the part's
     v_unknown: float = 1.6  # m/s: how fast a cloud point no part explains is taken to come (the standard's v_h)
+    cloud_intrusion: bool = False  # a cloud point's C is the self filter's padding (with_cloud_points' intrusion)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
@@ -100,24 +101,35 @@ class CloudEnvelopes:
     unmonitored: np.ndarray  # (U, 3)
     unmonitored_captured: np.ndarray  # (U,)
     v_h: float
+    intrusion: float = 0.0  # m: every point's sphere starts this large (:func:`with_cloud_points`)
 
     def at(self, now: float) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
         """The envelopes with the owned points moved on at their part's speed for their age, and the unmonitored
-        spheres (centres, radii ``v_h · age``: how far an object at ``v_h`` may have come since): the arguments of
-        :func:`directed_step`."""
+        spheres (centres, radii ``intrusion + v_h · age``: how far an object at ``v_h`` may have come since): the
+        arguments of :func:`directed_step`."""
         seg, *rest = self.envelopes
         seg = seg.copy()
         seg[len(seg) - len(self.owned) :] = (self.owned + self.velocity * (now - self.owned_captured)[:, None])[:, None]
-        return (seg, *rest), (self.unmonitored, self.v_h * (now - self.unmonitored_captured))
+        return (seg, *rest), (self.unmonitored, self.intrusion + self.v_h * (now - self.unmonitored_captured))
 
 
 def with_cloud_points(
-    envelopes: tuple[np.ndarray, ...], points: np.ndarray, captured: np.ndarray, owner: np.ndarray, v_h: float
+    envelopes: tuple[np.ndarray, ...],
+    points: np.ndarray,
+    captured: np.ndarray,
+    owner: np.ndarray,
+    v_h: float,
+    intrusion: float = 0.0,
 ) -> CloudEnvelopes:
     """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points of a
     part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moving at the part's
     velocity, the part's speed deviation, no position deviation (measured) —, and the others apart, unmonitored, to
-    be kept from at ``v_h`` (:func:`directed_step`); ``captured`` (s) when each point was measured."""
+    be kept from at ``v_h`` (:func:`directed_step`); ``captured`` (s) when each point was measured.
+
+    ``intrusion``: each point a sphere of this radius — ISO/TS 15066's intrusion distance ``C`` of a sensor blind
+    near the arm: the self filter keeps no point within its padding of a link, so a hand resting on one shows only
+    its points beyond the padding, and without it a link sliding along the hand keeps a protective separation to
+    them."""
     seg, vel, radius, sigma_x, sigma_v = envelopes
     mine = owner >= 0
     v, zero = vel[owner[mine]].mean(axis=1), np.zeros(int(mine.sum()))
@@ -126,7 +138,7 @@ def with_cloud_points(
         (
             np.concatenate([seg, at_capture]),
             np.concatenate([vel, np.repeat(v[:, None], 2, axis=1)]),
-            np.concatenate([radius, zero]),
+            np.concatenate([radius, zero + intrusion]),
             np.concatenate([sigma_x, zero]),
             np.concatenate([sigma_v, sigma_v[owner[mine]]]),
         ),
@@ -136,6 +148,7 @@ def with_cloud_points(
         points[~mine],
         captured[~mine],
         v_h,
+        intrusion,
     )
 
 

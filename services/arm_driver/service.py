@@ -88,6 +88,11 @@ class ArmDriver:
         node.timer(1.0 / params.status_hz, self.publish_status)
 
     @property
+    def intrusion(self) -> float:
+        """SSM's intrusion distance for the cloud points (m): the self filter's padding with ``cloud_intrusion``."""
+        return self.p.paddings[1] if self.p.ssm is not None and self.p.ssm.cloud_intrusion else 0.0
+
+    @property
     def q(self) -> np.ndarray:
         """The arm's measured configuration (its start until the backend has measured one)."""
         r = self.backend.reading()
@@ -127,7 +132,9 @@ class ArmDriver:
             )
             points, captured = self.clouds.points(fresh) if self.clouds is not None else (np.zeros((0, 3)), np.zeros(0))
             owners = point_owners(points, seg, radius + p.own_sigma * p.k_sigma * sigma_x + p.explained)
-            cloud = with_cloud_points((seg, vel, radius, sigma_x, sigma_v), points, captured, owners, p.v_unknown)
+            cloud = with_cloud_points(
+                (seg, vel, radius, sigma_x, sigma_v), points, captured, owners, p.v_unknown, self.intrusion
+            )
             self._envelopes = (key, cloud)
         return self._envelopes[1]
 
@@ -236,7 +243,7 @@ class ArmDriver:
             fresh = self.clouds.fresh(self.node.now()) if self.clouds is not None else ()
             points = self.clouds.points(fresh)[0] if fresh else np.zeros((0, 3))
             x, radius = self.sces[1], self.sces[3]
-            gap = min(separation(x, radius, caps), separation(points, np.zeros(len(points)), caps))  # all at v_h
+            gap = min(separation(x, radius, caps), separation(points, np.full(len(points), self.intrusion), caps))
             target = speed_scale(gap, speed, p)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
