@@ -189,8 +189,9 @@ def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance
 
     campaign = replace(P, c=0.0, z=0.02, a_h=2.0, k_sigma=1.0)
     link = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.05]])
-    sliding = link + [[0.01, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0]]
-    still = (np.zeros((1, 2, 3)) + [0.5, 0.3, 0.0], np.zeros((1, 2, 3)), np.array([0.05]), np.zeros(1), np.zeros(1))
+    sliding = link.copy()
+    sliding[0, [0, 3]] += 0.01
+    still = (np.tile([0.5, 0.3, 0.0], (1, 2, 1)), np.zeros((1, 2, 3)), np.array([0.05]), np.zeros(1), np.zeros(1))
     point = np.array([[0.5, 0.11, 0.0]])  # 6 cm off the link's surface, inside the track's grown envelope
     for intrusion, expected in ((0.0, 1.0), (0.05, 0.0)):
         cloud = with_cloud_points(still, point, np.zeros(1), np.array([0]), 1.6, intrusion)
