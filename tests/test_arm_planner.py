@@ -7,6 +7,7 @@ import pytest
 from arm_helpers import sim_driver
 
 from cease_model.arm import load_jaka_zu7
+from cease_model.collision_map import CollisionMap
 from cease_model.octree import OccupancyMap
 from cease_model.planning import CollisionScene, PlannerParams
 from cease_model.trajectory import JointLimits
@@ -78,8 +79,7 @@ def _touches(obstacle, qs):
     m = OccupancyMap()
     m.insert(CAMERA, obstacle, 0.0)
     scene = CollisionScene(ARM, PlannerParams(padding=0.0))
-    data, _ = m.octomap_binary()
-    scene.set_map(data, 0.02, m.occupied_centres())
+    scene.set_map(CollisionMap(0.02, *m.occupied_cells()))
     return scene.first_collision(np.array(qs)) >= 0
 
 

@@ -3,6 +3,7 @@ import pytest
 
 from cease_model import planning
 from cease_model.arm import load_jaka_zu7
+from cease_model.collision_map import CollisionMap
 from cease_model.link_kernels import broad_phase, configurations_broad_phase
 from cease_model.octree import OccupancyMap
 from cease_model.planning import CollisionScene, PlannerParams, plan_path
@@ -19,8 +20,7 @@ def _scene_with_blob(centre, n=1500, spread=0.03, seed=0, params=None):
     m = OccupancyMap()
     m.insert(np.array([0.0, 0.45, 0.9]), np.asarray(centre) + rng.normal(0, spread, (n, 3)), 0.0)
     scene = CollisionScene(ARM, params or PlannerParams())
-    data, _ = m.octomap_binary()
-    scene.set_map(data, 0.02, m.occupied_centres())
+    scene.set_map(CollisionMap(0.02, *m.occupied_cells()))
     scene.set_boxes(TABLE)
     return scene
 
@@ -33,13 +33,26 @@ def test_fast_link_capsules_equal_pinocchios():
 
 def test_broad_phase_never_hides_a_contact_fcl_would_find():
     scene = _scene_with_blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
-    tree = scene._octree
+    tree = scene._map.octree
     rng = np.random.default_rng(1)
     q = 0.5 * (START + GOAL) + rng.normal(0, 0.25, (300, 6))
     caps = ARM.capsule_segments(q)[:, scene.links]
     for n in range(len(q)):
         brute = any(scene._fcl_hit(k, caps[n, k], [tree, *scene._box_objects]) for k in range(len(scene.links)))
         assert scene.collides_one(q[n]) == brute
+
+
+def test_the_maps_octree_is_built_once_when_a_link_first_nears_a_cell_and_shared():
+    m = OccupancyMap()
+    m.insert(np.array([0.0, 0.45, 0.9]), ARM.tcp_positions(GOAL)[0] + np.zeros((1, 3)), 0.0)
+    cells = CollisionMap(0.02, *m.occupied_cells())
+    pair = [CollisionScene(ARM), CollisionScene(ARM, PlannerParams(padding=0.015))]
+    for scene in pair:
+        scene.set_map(cells)
+    assert not any(scene.collides_one(START) for scene in pair)
+    assert "octree" not in cells.__dict__  # far from the cell: the broad phase alone decided
+    assert all(scene.collides_one(GOAL) for scene in pair)
+    assert cells.octree is not None and all(scene._map.octree is cells.octree for scene in pair)
 
 
 def test_a_path_through_an_obstacle_is_flagged_and_planned_around():

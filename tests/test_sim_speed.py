@@ -188,12 +188,13 @@ def test_bench_sim_reports_the_loop_and_every_service(capsys):
 
 
 def test_the_collision_map_is_the_occupied_binary_and_centres():
+    from cease_model.collision_map import CollisionMap
     from cease_model.octree import OccupancyMap, OctreeParams
 
     m = OccupancyMap(OctreeParams(lower=(-0.5, -0.5, -0.2), upper=(0.5, 0.5, 0.6)))
     rng = np.random.default_rng(3)
     for k in range(4):
         m.insert(np.array([0.0, -0.4, 0.5]), rng.uniform([-0.3, -0.1, 0.0], [0.3, 0.4, 0.4], (300, 3)), 0.1 * k)
-    data, centres = m.collision_map()
-    assert data == m.octomap_binary(free=False)[0] and len(data) > 0
+    centres, codes = m.occupied_cells()
+    assert CollisionMap(0.02, centres, codes).binary() == m.octomap_binary(free=False)[0] and len(codes) > 0
     assert np.array_equal(centres, m.occupied_centres())

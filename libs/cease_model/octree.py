@@ -61,9 +61,13 @@ def _clip_segment(o, p, lo, hi):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _insert_scan(logodds, stamp, marks, scan, origin, points, lo, res, shape, max_range, hit, miss, lmin, lmax, now):
-    """One scan: endpoints first (hit), then every ray's traversed cells (miss) except cells hit in this scan."""
+def _insert_scan(
+    logodds, stamp, marks, scan, origin, points, lo, res, shape, max_range, hit, miss, lmin, lmax, now, hits
+):  # pragma: no cover - compiled
+    """One scan: endpoints first (hit), then every ray's traversed cells (miss) except cells hit in this scan.
+    Writes the flat indices of the cells hit to ``hits`` and returns how many."""
     nx, ny, nz = shape
+    n_hits = 0
     hi = lo + res * np.array([nx, ny, nz], np.float64)
     occ_mark, free_mark = 2 * scan + 1, 2 * scan
     n = points.shape[0]
@@ -81,6 +85,8 @@ def _insert_scan(logodds, stamp, marks, scan, origin, points, lo, res, shape, ma
                 marks[ix, iy, iz] = occ_mark
                 logodds[ix, iy, iz] = min(logodds[ix, iy, iz] + hit, lmax)
                 stamp[ix, iy, iz] = now
+                hits[n_hits] = (ix * ny + iy) * nz + iz
+                n_hits += 1
     for i in range(n):
         t0, t1 = _clip_segment(origin, ends[i], lo, hi)
         if t0 >= t1:
@@ -129,6 +135,7 @@ def _insert_scan(logodds, stamp, marks, scan, origin, points, lo, res, shape, ma
             t_max[k] += t_delta[k]
             if cell[k] < 0 or cell[k] >= shape[k]:
                 break
+    return n_hits
 
 
 def _spread_bits(v: np.ndarray) -> np.ndarray:
@@ -210,6 +217,10 @@ class OccupancyMap:
         self.hit, self.miss = logit(params.prob_hit), logit(params.prob_miss)
         self.lmin, self.lmax = logit(params.clamping_min), logit(params.clamping_max)
         self.threshold = logit(params.occupancy_threshold)
+        # Cells that may be occupied: those occupied when last asked and those hit since. Only a hit can make a
+        # cell occupied when misses alone cannot reach the threshold (octomap's defaults); otherwise: the grid.
+        self._occupied = np.zeros(0, np.int64) if max(self.miss, self.lmin) < self.threshold else None
+        self._hits: list[np.ndarray] = []
 
     def insert(self, origin: np.ndarray, points: np.ndarray, now: float) -> None:
         """Integrate one scan: ``points`` ``(N, 3)`` seen from ``origin`` (the camera centre at capture time)."""
@@ -217,7 +228,8 @@ class OccupancyMap:
         points = as_finite("points", np.asarray(points, float).reshape(-1, 3))
         self.forget(now)
         self._scan += 1
-        _insert_scan(
+        hits = np.empty(len(points), np.int64)
+        n_hits = _insert_scan(
             self.logodds,
             self.stamp,
             self._marks,
@@ -233,7 +245,10 @@ class OccupancyMap:
             self.lmin,
             self.lmax,
             float(now),
+            hits,
         )
+        if self._occupied is not None:
+            self._hits.append(hits[:n_hits])
 
     def forget(self, now: float) -> None:
         """Cells not updated for ``decay_s`` become unknown again (checked at most every tenth of ``decay_s``)."""
@@ -244,6 +259,8 @@ class OccupancyMap:
         old &= np.isfinite(self.stamp)
         self.logodds[old] = 0.0
         self.stamp[old] = -np.inf
+        if self._occupied is not None:
+            self._occupied = self._candidates()  # forgotten cells out: the list stays as short as the map is
 
     def known(self) -> tuple[np.ndarray, np.ndarray]:
         """Grid indices ``(N, 3)`` of the known cells and whether each is occupied (octomap: log-odds ≥ threshold)."""
@@ -255,13 +272,23 @@ class OccupancyMap:
         idx, occ = self.known()
         return self.lo + (idx[occ] + 0.5) * self.p.octomap_resolution
 
-    def collision_map(self) -> tuple[bytes, np.ndarray]:
-        """``octomap_binary(free=False)``'s data and :meth:`occupied_centres`, from one pass over the grid."""
-        idx, occ = self.known()
-        idx = idx[occ]
-        codes = morton_keys(idx + self.index0 + KEY_OFFSET)
-        data, _ = octomap_binary_data(codes, np.full(len(idx), OCCUPIED))
-        return data, self.lo + (idx + 0.5) * self.p.octomap_resolution
+    def _candidates(self) -> np.ndarray:
+        """The flat indices (ascending) of the occupied cells, from the cells that may be (their list then is
+        exactly these)."""
+        flat = np.unique(np.concatenate([self._occupied, *self._hits]))
+        self._hits = []
+        return flat[(self.logodds.ravel()[flat] >= self.threshold) & np.isfinite(self.stamp.ravel()[flat])]
+
+    def occupied_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`occupied_centres` and the cells' Morton codes (what ``octomap_binary(free=False)`` writes),
+        without a pass over the grid."""
+        if self._occupied is None:
+            idx, occ = self.known()
+            idx = idx[occ]
+        else:
+            self._occupied = self._candidates()
+            idx = np.stack(np.unravel_index(self._occupied, self.shape), axis=-1)
+        return self.lo + (idx + 0.5) * self.p.octomap_resolution, morton_keys(idx + self.index0 + KEY_OFFSET)
 
     def octomap_binary(self, free: bool = True) -> tuple[bytes, int]:
         """The known cells (``free=False``: the occupied ones only, all a collision check needs) as octomap binary

@@ -18,6 +18,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .arm import ArmModel
+from .collision_map import CollisionMap
 from .link_kernels import PointIndex, capsule_frame, configurations_broad_phase
 from .scene_kernels import point_clearance
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
@@ -62,7 +63,7 @@ class CollisionScene:
             fcl.CollisionObject(fcl.Capsule(arm.capsules[i].radius + params.padding, self._length(i)))
             for i in self.links
         ]
-        self._octree: fcl.CollisionObject | None = None
+        self._map = CollisionMap.empty()
         self._occupied = PointIndex(np.zeros((0, 3)), 0.0)
         self._box_objects: list[fcl.CollisionObject] = []
         self._boxes = np.zeros((0, 6))
@@ -78,15 +79,11 @@ class CollisionScene:
         c = self.arm.capsules[i]
         return float(np.linalg.norm(c.b - c.a))
 
-    def set_map(self, data: bytes, resolution: float, occupied: np.ndarray) -> None:
-        """The map as octomap binary tree data (:meth:`OccupancyMap.octomap_binary`) and its occupied cell centres
-        (for the broad phase); empty data: no map."""
-        self._octree = None
-        if data:
-            self._octree = fcl.CollisionObject(fcl.OcTree(resolution, data=np.frombuffer(data, np.int8)))
-        else:
-            occupied = np.zeros((0, 3))
-        self._occupied = PointIndex(occupied, self.p.padding + resolution * np.sqrt(3) / 2 + 1e-6)
+    def set_map(self, cells: CollisionMap) -> None:
+        """The map's occupied cells (:meth:`OccupancyMap.collision_map`): their centres go to the broad phase, their
+        FCL octree is built when a flagged capsule first needs it (shared with every scene given the same map)."""
+        self._map = cells
+        self._occupied = PointIndex(cells.centres, self.p.padding + cells.resolution * np.sqrt(3) / 2 + 1e-6)
 
     def set_boxes(self, boxes: np.ndarray) -> None:
         """Axis-aligned boxes ``(N, 6)`` rows ``(min_xyz, max_xyz)``."""
@@ -133,7 +130,7 @@ class CollisionScene:
         return any(
             flag
             and self._fcl_hit(
-                k, caps[k], ([self._octree] if flag & 1 else []) + (self._box_objects if flag & 2 else [])
+                k, caps[k], ([self._map.octree] if flag & 1 else []) + (self._box_objects if flag & 2 else [])
             )
             for k, flag in enumerate(flags.tolist())
         )

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from cease_model.collision_map import CollisionMap
 from cease_model.depth_processing import back_project, self_filter_mask, voxel_downsample
 from cease_model.octree import OccupancyMap
 from cease_model.planning import CollisionScene, drop_known_points, path_motion
@@ -57,8 +58,7 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
                     points.append(len(cloud))
             t0 = time.perf_counter()
             scene = CollisionScene(arm, defaults.planner)
-            data, centres = omap.collision_map()
-            scene.set_map(data, defaults.octree.octomap_resolution, centres)
+            scene.set_map(CollisionMap(defaults.octree.octomap_resolution, *omap.occupied_cells()))
             scene.set_boxes(base.boxes)
             export_ms.append((time.perf_counter() - t0) * 1e3)
             blocked += scene.first_collision(densify(np.stack([w0, goal]), 0.02)) >= 0

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from cease_model.arm import ArmModel
+from cease_model.collision_map import CollisionMap
 from cease_model.octree import OccupancyMap, OctreeParams
 from cease_model.planning import CollisionScene, PlannerParams, drop_known_points
 
@@ -28,7 +29,7 @@ class Obstacles:
         self.map = OccupancyMap(octree)
         self.scene, self.tight_scene = self._pair()
         self.worker_scenes = self._pair()
-        self.map_data: tuple | None = None
+        self.cells: CollisionMap | None = None
         self.last_sces: dict[str, Any] | None = None
         self.dirty = False
         self.skipped = 0  # clouds that came before the first joint state
@@ -67,17 +68,18 @@ class Obstacles:
     def refresh(self) -> None:
         """The scenes get the map as it is now (if clouds came since)."""
         if self.dirty:
-            data, centres = self.map.collision_map()
-            self.map_data = (data, self.octree.octomap_resolution, centres)
+            self.cells = CollisionMap(self.octree.octomap_resolution, *self.map.occupied_cells())
             for scene in self.scenes:
-                scene.set_map(*self.map_data)
+                scene.set_map(self.cells)
             self.dirty = False
 
     def update_workers(self) -> tuple[CollisionScene, CollisionScene]:
-        """The planning thread's scenes with the main thread's map and SCEs."""
+        """The planning thread's scenes with the main thread's map (its own copy: FCL's octree is built per thread)
+        and SCEs."""
+        cells = None if self.cells is None else self.cells.unbuilt()
         for scene in self.worker_scenes:
-            if self.map_data is not None:
-                scene.set_map(*self.map_data)
+            if cells is not None:
+                scene.set_map(cells)
             if self.last_sces is not None:
                 b = self.last_sces
                 scene.set_sces(b["x"], b["radius"], b["cov"], b["u"])
