@@ -181,6 +181,31 @@ def test_the_directed_step_is_the_step_with_every_point_an_envelope():
     assert seen == {"stop", "slow", "free"}
 
 
+def test_the_closing_speeds_of_envelopes_out_of_reach_are_not_computed():
+    """``directed_closing``: a part 3 m off at 2 m/s is out of this step's reach (closing speeds 0, its scale 1
+    either way), one 0.6 m off or one at 9 m/s is not, nor anything when the arm moves at 20 m/s; what it computes
+    is ``directed_speeds``' to the last bit."""
+    from cease_model.scene_kernels import directed_closing
+    from cease_model.ssm import directed_scale, directed_speeds
+
+    caps = np.array([[0.0, 0, 0, 1, 0, 0, 0.1]])
+    seg = np.array([[[0.5, y, 0.0]] * 2 for y in (3.0, 0.6, 3.0)])
+    vel = np.zeros((3, 2, 3))
+    vel[:, :, 1] = [[-2.0], [-2.0], [-9.0]]
+    radius = sigma = np.zeros(3)
+    reach = (P.k_sigma, P.t_r + 0.3, P.a_h, P.v_max, P.c + P.z, P.t_r + 0.15)
+    for arm_step, out in ((0.01, [True, False, False]), (0.2, [False] * 3)):
+        moved = caps + np.array([0, arm_step, 0, 0, arm_step, 0, 0])
+        d, v_h, v_r = directed_closing(seg, vel, radius, sigma, sigma, caps, moved, 0.01, reach)
+        full = directed_speeds(seg, vel, caps, moved, 0.01)
+        assert ((v_h == 0) & (v_r == 0)).tolist() == out
+        np.testing.assert_array_equal(d, full[0])
+        for mine, theirs in zip((v_h, v_r), full[1:], strict=True):
+            np.testing.assert_array_equal(mine[~np.array(out)], theirs[~np.array(out)])
+        true_scale = directed_scale(d[:1], full[1][:1], full[2][:1], sigma[:1], sigma[:1], 0.3, P)
+        assert (true_scale == 1.0) == out[0]  # out of reach: its own speeds would have scaled by 1
+
+
 def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance():
     """A still part's point 6 cm from a link that slides along its own axis (no approach): beyond the self filter's
     5 cm padding the directed form lets the link slide on; with ``C`` = the padding for the points, the hand that

@@ -204,18 +204,65 @@ def shrunk_voxel_points(directions, depth, reason, d_max, position, voxel):  # p
     return cells, points, first_per_voxel(points, voxel)
 
 
+@numba.njit(cache=True, inline="always")
+def _segment_clearance(p0x, p0y, p0z, p1x, p1y, p1z, caps):  # pragma: no cover - compiled
+    """The least segment-to-axis distance of ``p0 → p1`` minus the capsule's radius over capsules ``(C, 7)``."""
+    best = np.inf
+    d1x, d1y, d1z = p1x - p0x, p1y - p0y, p1z - p0z
+    for c in range(caps.shape[0]):
+        best = min(best, _segment_axis_distance(p0x, p0y, p0z, d1x, d1y, d1z, caps[c]) - caps[c, 6])
+    return best
+
+
 @numba.njit(cache=True)
 def segment_clearance(seg, caps):  # pragma: no cover - compiled
     """Clearance of segments ``(n, K, 2, 3)`` to the capsules of their step ``(n, C, 7)`` → ``(n, K)``: the least
     segment-to-axis distance minus the capsule's radius (geometry.segment_segment_distance, minimised)."""
-    n, k, m = seg.shape[0], seg.shape[1], caps.shape[1]
+    n, k = seg.shape[0], seg.shape[1]
     out = np.empty((n, k))
     for j in range(n):
         for i in range(k):
-            p, best = seg[j, i], np.inf
-            d1x, d1y, d1z = p[1, 0] - p[0, 0], p[1, 1] - p[0, 1], p[1, 2] - p[0, 2]
-            for c in range(m):
-                d = _segment_axis_distance(p[0, 0], p[0, 1], p[0, 2], d1x, d1y, d1z, caps[j, c]) - caps[j, c, 6]
-                best = min(best, d)
-            out[j, i] = best
+            p = seg[j, i]
+            out[j, i] = _segment_clearance(p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], caps[j])
     return out
+
+
+@numba.njit(cache=True)
+def directed_closing(seg, vel, radius, sigma_x, sigma_v, caps, caps_next, dt, reach):  # pragma: no cover - compiled
+    """ssm.directed_speeds of segments ``(K, 2, 3)`` with end velocities ``vel`` → clearance, part's and arm's
+    closing speeds ``(K,)`` each, in its order of operations — except for the envelopes out of reach this step,
+    whose closing speeds are not computed and given as 0 (what leaves their scale at 1, as theirs would).
+
+    Out of reach: the separation left after the farthest the part may come (``reach = (k_σ, T_r + T_s, a_h, v_max,
+    C + Z, T_r + T_s / 2)``: ssm.reach_distance from its fastest end's speed) still allows more than the arm's
+    fastest capsule end — clearance changes no faster than either's motion —, with 1 µm/s margins for rounding."""
+    k_sigma, horizon, a_h, v_max, cz, t_half = reach
+    v_arm = 0.0
+    for c in range(caps.shape[0]):
+        for e in range(0, 6, 3):
+            dx, dy, dz = (
+                caps_next[c, e] - caps[c, e],
+                caps_next[c, e + 1] - caps[c, e + 1],
+                caps_next[c, e + 2] - caps[c, e + 2],
+            )
+            v_arm = max(v_arm, np.sqrt(dx * dx + dy * dy + dz * dz) / dt)
+    k = seg.shape[0]
+    d, v_h, v_r = np.empty(k), np.zeros(k), np.zeros(k)
+    for i in range(k):
+        p, v = seg[i], vel[i]
+        d[i] = _segment_clearance(p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], caps)
+        v0 = max(
+            np.sqrt(v[0, 0] ** 2 + v[0, 1] ** 2 + v[0, 2] ** 2), np.sqrt(v[1, 0] ** 2 + v[1, 1] ** 2 + v[1, 2] ** 2)
+        )
+        v0 += 1e-6 + k_sigma * sigma_v[i]
+        t1 = min(max((v_max - v0) / a_h, 0.0), horizon)
+        s_h = v0 * horizon + 0.5 * a_h * t1 * t1 + a_h * t1 * (horizon - t1)
+        room = d[i] - radius[i] - s_h - cz - k_sigma * sigma_x[i]
+        if room >= t_half * (v_arm + 1e-6) + 1e-6:
+            continue
+        q0 = (p[0, 0] + v[0, 0] * dt, p[0, 1] + v[0, 1] * dt, p[0, 2] + v[0, 2] * dt)
+        q1 = (p[1, 0] + v[1, 0] * dt, p[1, 1] + v[1, 1] * dt, p[1, 2] + v[1, 2] * dt)
+        d_h = _segment_clearance(q0[0], q0[1], q0[2], q1[0], q1[1], q1[2], caps)
+        d_r = _segment_clearance(p[0, 0], p[0, 1], p[0, 2], p[1, 0], p[1, 1], p[1, 2], caps_next)
+        v_h[i], v_r[i] = max((d[i] - d_h) / dt, 0.0), max((d[i] - d_r) / dt, 0.0)
+    return d, v_h, v_r

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import capsule_clearance
-from .scene_kernels import nearest_capsule, segment_clearance, step_clearance
+from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
 
 
 @dataclass(frozen=True)
@@ -237,7 +237,9 @@ def directed_step(
     ``v_unknown`` whatever they did, so only their clearance and the arm's speed toward them are computed — the arm
     moving ``caps`` → ``caps_next`` in ``dt`` and stopping in ``t_s``."""
     seg, vel, radius, sigma_x, sigma_v = envelopes
-    d, v_h, v_r = directed_speeds(seg, vel, caps, caps_next, dt)
+    reach = (p.k_sigma, p.t_r + t_s, p.a_h, p.v_max, p.c + p.z, p.t_r + 0.5 * t_s)
+    f = np.ascontiguousarray
+    d, v_h, v_r = directed_closing(f(seg), f(vel), radius, sigma_x, sigma_v, f(caps), f(caps_next), dt, reach)
     centres, radii = unmonitored
     if not len(centres):  # no clouds: the SCEs alone
         return directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
