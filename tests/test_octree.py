@@ -3,7 +3,8 @@ import numpy as np
 import octomap
 import pytest
 
-from cease_model.octree import OccupancyMap, OctreeParams, logit, octomap_file
+from cease_model.octomap_format import octomap_file
+from cease_model.octree import OccupancyMap, OctreeParams, logit
 
 RES = 0.02
 

@@ -42,7 +42,7 @@ def test_broad_phase_never_hides_a_contact_fcl_would_find():
         assert scene.collides_one(q[n]) == brute
 
 
-def test_the_maps_octree_is_built_once_when_a_link_first_nears_a_cell_and_shared():
+def test_the_maps_index_and_octree_are_shared_and_the_octree_built_once_a_link_nears_a_cell():
     m = OccupancyMap()
     m.insert(np.array([0.0, 0.45, 0.9]), ARM.tcp_positions(GOAL)[0] + np.zeros((1, 3)), 0.0)
     cells = CollisionMap(0.02, *m.occupied_cells())
@@ -53,6 +53,8 @@ def test_the_maps_octree_is_built_once_when_a_link_first_nears_a_cell_and_shared
     assert "octree" not in cells.__dict__  # far from the cell: the broad phase alone decided
     assert all(scene.collides_one(GOAL) for scene in pair)
     assert cells.octree is not None and all(scene._map.octree is cells.octree for scene in pair)
+    assert pair[0]._occupied.points is pair[1]._occupied.points  # one index, each scene its own reach
+    assert pair[0]._occupied.reach > pair[1]._occupied.reach
 
 
 def test_a_path_through_an_obstacle_is_flagged_and_planned_around():

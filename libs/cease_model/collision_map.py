@@ -1,5 +1,5 @@
-"""The occupied cells of the occupancy map as the planner checks them: their centres for the compiled broad phase,
-and FCL's octree of them, written (octomap binary) and read by FCL only when a link first comes near a cell.
+"""The occupied cells of the occupancy map as the planner checks them: their centres, indexed for the compiled broad
+phase, and FCL's octree of them, written (octomap binary) and read by FCL only when a link first comes near a cell.
 
 Most maps are replaced by the next cloud's before any check gets past the broad phase, so building the octree on
 demand saves the octomap export and FCL's parse of nearly every map; one map object is shared by the scenes of one
@@ -13,7 +13,8 @@ import functools
 import fcl
 import numpy as np
 
-from .octree import OCCUPIED, octomap_binary_data
+from .link_kernels import PointIndex
+from .octomap_format import OCCUPIED, octomap_binary_data
 
 
 class CollisionMap:
@@ -37,6 +38,11 @@ class CollisionMap:
     def binary(self) -> bytes:
         """octomap's ``writeBinaryData`` of the occupied cells (:func:`octomap_binary_data`)."""
         return octomap_binary_data(self.codes, np.full(len(self.codes), OCCUPIED))[0]
+
+    @functools.cached_property
+    def index(self) -> PointIndex:
+        """The centres bucketed for the broad phase (each scene searches it to its own reach)."""
+        return PointIndex(self.centres, 0.0)
 
     @functools.cached_property
     def octree(self) -> fcl.CollisionObject | None:

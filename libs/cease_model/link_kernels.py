@@ -8,6 +8,8 @@ reading its placements back into numpy costs ~20 µs per configuration in Python
 
 from __future__ import annotations
 
+import copy
+
 import numba
 import numpy as np
 
@@ -77,6 +79,12 @@ class PointIndex:
         order = np.argsort(flat, kind="stable")
         self.points = self.points[order]
         self.starts = np.searchsorted(flat[order], np.arange(int(np.prod(self.dims)) + 1)).astype(np.int64)
+
+    def reaching(self, reach: float) -> PointIndex:
+        """The same index (its arrays shared) searched to ``reach``."""
+        index = copy.copy(self)
+        index.reach = float(reach)
+        return index
 
 
 @numba.njit(cache=True)

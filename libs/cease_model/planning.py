@@ -83,7 +83,7 @@ class CollisionScene:
         """The map's occupied cells (:meth:`OccupancyMap.collision_map`): their centres go to the broad phase, their
         FCL octree is built when a flagged capsule first needs it (shared with every scene given the same map)."""
         self._map = cells
-        self._occupied = PointIndex(cells.centres, self.p.padding + cells.resolution * np.sqrt(3) / 2 + 1e-6)
+        self._occupied = cells.index.reaching(self.p.padding + cells.resolution * np.sqrt(3) / 2 + 1e-6)
 
     def set_boxes(self, boxes: np.ndarray) -> None:
         """Axis-aligned boxes ``(N, 6)`` rows ``(min_xyz, max_xyz)``."""
