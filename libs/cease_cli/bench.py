@@ -171,7 +171,7 @@ def run_planner(args: argparse.Namespace) -> int:
             f"replanning: p50 {rp['p50']:.1f} ms, p95 {rp['p95']:.1f} ms over {rp['n']} replans "
             f"({r['replan_failures']} without a path); octree update per frame: p50 {oc['p50']:.2f} ms, "
             f"p95 {oc['p95']:.2f} ms ({r['cloud_points']} points, {oc['n']} frames; perception's cloud before it "
-            f"p50 {r['cloud_ms']['p50']:.2f} ms); map export to FCL: p50 {ex['p50']:.1f} ms; the hand blocks the "
-            f"straight path in {r['straight_path_blocked']} scenes"
+            f"p50 {r['cloud_ms']['p50']:.2f} ms); map to the scenes (FCL's octree built when a check first needs "
+            f"it): p50 {ex['p50']:.1f} ms; the hand blocks the straight path in {r['straight_path_blocked']} scenes"
         )
     return 0
