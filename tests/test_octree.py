@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import fcl
 import numpy as np
 import octomap
@@ -124,11 +126,12 @@ def test_bad_scans_are_refused_with_the_field():
         OccupancyMap(OctreeParams(octomap_resolution=0.0))
 
 
-@pytest.mark.parametrize("threshold", [0.5, 0.35])
-def test_the_occupied_cells_are_the_grids_through_hits_misses_and_forgetting(threshold):
-    """Kept from the cells hit (octomap's defaults) or, where misses alone reach the threshold, read off the grid:
-    either way the cells a full pass over the grid finds, in its order."""
-    m = OccupancyMap(OctreeParams(lower=(-0.5, -0.5, -0.2), upper=(0.5, 0.5, 0.6), occupancy_threshold=threshold))
+@pytest.mark.parametrize(("threshold", "prob_miss"), [(0.5, 0.4), (0.35, 0.4), (0.6, 0.55)])
+def test_the_occupied_cells_are_the_grids_through_hits_misses_and_forgetting(threshold, prob_miss):
+    """Kept from the cells hit (octomap's defaults) or, where misses alone may reach the threshold (one miss does,
+    or misses raise a cell), read off the grid: either way the cells a full pass over the grid finds, in its order."""
+    params = OctreeParams(occupancy_threshold=threshold, prob_miss=prob_miss)
+    m = OccupancyMap(replace(params, lower=(-0.5, -0.5, -0.2), upper=(0.5, 0.5, 0.6)))
     rng = np.random.default_rng(5)
     for k in range(12):
         blob = rng.uniform([-0.3, -0.1, 0.0], [0.3, 0.4, 0.4], (200, 3)) if k < 8 else np.zeros((0, 3))
@@ -137,4 +140,4 @@ def test_the_occupied_cells_are_the_grids_through_hits_misses_and_forgetting(thr
         centres, codes = m.occupied_cells()
         np.testing.assert_array_equal(centres, m.lo + (idx[occ] + 0.5) * 0.02)
         assert len(codes) == len(centres)
-    assert (m._occupied is None) == (threshold < 0.5)
+    assert (m._occupied is None) == (threshold < 0.5 or prob_miss > 0.5)

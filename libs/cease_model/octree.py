@@ -155,8 +155,10 @@ class OccupancyMap:
         self.lmin, self.lmax = logit(params.clamping_min), logit(params.clamping_max)
         self.threshold = logit(params.occupancy_threshold)
         # Cells that may be occupied: those occupied when last asked and those hit since. Only a hit can make a
-        # cell occupied when misses alone cannot reach the threshold (octomap's defaults); otherwise: the grid.
-        self._occupied = np.zeros(0, np.int64) if max(self.miss, self.lmin) < self.threshold else None
+        # cell occupied when misses never raise a cell and cannot reach the threshold from unknown (octomap's
+        # defaults); otherwise: the grid.
+        only_hits = self.miss <= 0.0 and max(self.miss, self.lmin) < self.threshold
+        self._occupied = np.zeros(0, np.int64) if only_hits else None
         self._hits: list[np.ndarray] = []
 
     def insert(self, origin: np.ndarray, points: np.ndarray, now: float) -> None:
