@@ -79,7 +79,7 @@ def _touches(obstacle, qs):
     m = OccupancyMap()
     m.insert(CAMERA, obstacle, 0.0)
     scene = CollisionScene(ARM, PlannerParams(padding=0.0))
-    scene.set_map(CollisionMap(0.02, *m.occupied_cells()))
+    scene.set_map(CollisionMap.of(m))
     return scene.first_collision(np.array(qs)) >= 0
 
 

@@ -20,7 +20,7 @@ def _scene_with_blob(centre, n=1500, spread=0.03, seed=0, params=None):
     m = OccupancyMap()
     m.insert(np.array([0.0, 0.45, 0.9]), np.asarray(centre) + rng.normal(0, spread, (n, 3)), 0.0)
     scene = CollisionScene(ARM, params or PlannerParams())
-    scene.set_map(CollisionMap(0.02, *m.occupied_cells()))
+    scene.set_map(CollisionMap.of(m))
     scene.set_boxes(TABLE)
     return scene
 
@@ -45,7 +45,7 @@ def test_broad_phase_never_hides_a_contact_fcl_would_find():
 def test_the_maps_index_and_octree_are_shared_and_the_octree_built_once_a_link_nears_a_cell():
     m = OccupancyMap()
     m.insert(np.array([0.0, 0.45, 0.9]), ARM.tcp_positions(GOAL)[0] + np.zeros((1, 3)), 0.0)
-    cells = CollisionMap(0.02, *m.occupied_cells())
+    cells = CollisionMap.of(m)
     pair = [CollisionScene(ARM), CollisionScene(ARM, PlannerParams(padding=0.015))]
     for scene in pair:
         scene.set_map(cells)

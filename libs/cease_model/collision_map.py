@@ -15,6 +15,7 @@ import numpy as np
 
 from .link_kernels import PointIndex
 from .octomap_format import OCCUPIED, octomap_binary_data
+from .octree import OccupancyMap
 
 
 class CollisionMap:
@@ -26,6 +27,11 @@ class CollisionMap:
         self.resolution = float(resolution)
         self.centres = np.ascontiguousarray(centres, float).reshape(-1, 3)
         self.codes = np.asarray(codes, np.uint64)
+
+    @classmethod
+    def of(cls, occupancy: OccupancyMap) -> CollisionMap:
+        """The occupied cells of an occupancy map as they are now."""
+        return cls(occupancy.p.octomap_resolution, *occupancy.occupied_cells())
 
     @classmethod
     def empty(cls, resolution: float = 0.02) -> CollisionMap:

@@ -19,7 +19,7 @@ from ompl import util as ou
 
 from .arm import ArmModel
 from .collision_map import CollisionMap
-from .link_kernels import PointIndex, capsule_frame, configurations_broad_phase
+from .link_kernels import capsule_frame, configurations_broad_phase
 from .scene_kernels import point_clearance
 from .trajectory import JointLimits, SampledTrajectory, time_parameterize
 
@@ -63,13 +63,12 @@ class CollisionScene:
             fcl.CollisionObject(fcl.Capsule(arm.capsules[i].radius + params.padding, self._length(i)))
             for i in self.links
         ]
-        self._map = CollisionMap.empty()
-        self._occupied = PointIndex(np.zeros((0, 3)), 0.0)
         self._box_objects: list[fcl.CollisionObject] = []
         self._boxes = np.zeros((0, 6))
         self.spheres = np.zeros((0, 4))
         self.checks = 0
         self._request = fcl.CollisionRequest()
+        self.set_map(CollisionMap.empty())
 
     @property
     def occupied_cells(self) -> int:
@@ -80,8 +79,8 @@ class CollisionScene:
         return float(np.linalg.norm(c.b - c.a))
 
     def set_map(self, cells: CollisionMap) -> None:
-        """The map's occupied cells (:meth:`OccupancyMap.collision_map`): their centres go to the broad phase, their
-        FCL octree is built when a flagged capsule first needs it (shared with every scene given the same map)."""
+        """The map's occupied cells (:meth:`CollisionMap.of` an occupancy map): their centres go to the broad phase,
+        their FCL octree is built when a flagged capsule first needs it (shared with every scene given the map)."""
         self._map = cells
         self._occupied = cells.index.reaching(self.p.padding + cells.resolution * np.sqrt(3) / 2 + 1e-6)
 

@@ -58,7 +58,7 @@ def planner_bench(trials: int, frames: int, seed: int) -> dict:
                     points.append(len(cloud))
             t0 = time.perf_counter()
             scene = CollisionScene(arm, defaults.planner)
-            scene.set_map(CollisionMap(defaults.octree.octomap_resolution, *omap.occupied_cells()))
+            scene.set_map(CollisionMap.of(omap))
             scene.set_boxes(base.boxes)
             export_ms.append((time.perf_counter() - t0) * 1e3)
             blocked += scene.first_collision(densify(np.stack([w0, goal]), 0.02)) >= 0

@@ -68,7 +68,7 @@ class Obstacles:
     def refresh(self) -> None:
         """The scenes get the map as it is now (if clouds came since)."""
         if self.dirty:
-            self.cells = CollisionMap(self.octree.octomap_resolution, *self.map.occupied_cells())
+            self.cells = CollisionMap.of(self.map)
             for scene in self.scenes:
                 scene.set_map(self.cells)
             self.dirty = False
