@@ -48,6 +48,7 @@ class SsmParams:
     own_sigma: float = 1.0  # share of an envelope's k_sigma σ_x growth that still makes a cloud point the part's
     v_unknown: float = 1.6  # m/s: how fast a cloud point no part explains is taken to come (the standard's v_h)
     cloud_intrusion: bool = False  # a cloud point's C is the self filter's padding (with_cloud_points' intrusion)
+    restart_delay: float = 0.5  # s: an arm SSM held still moves again once motion was allowed this long (restart_held)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
@@ -73,6 +74,20 @@ def separation(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> float:
     if len(x) == 0:
         return float("inf")
     return float(np.min(capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)))
+
+
+def restart_held(
+    target: float, k: float, clear_since: float | None, now: float, delay: float
+) -> tuple[float, float | None]:
+    """SSM's restart after it held the arm still (``k`` = 0; ISO/TS 15066's SSM restarts on its own once the
+    protective separation is restored): a ``target`` scale above 0 stays 0 until motion has been allowed for
+    ``delay`` s without a break, so a hand that vanishes into the self filter's padding for one cloud, or a track's
+    momentary swing, does not let the arm creep under it. Returns the scale and since when motion was allowed
+    (``None``: not held)."""
+    if target <= 0.0 or k > 0.0:
+        return target, None
+    since = now if clear_since is None else clear_since
+    return (target if now - since >= delay else 0.0), since
 
 
 def point_owners(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.ndarray:

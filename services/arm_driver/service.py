@@ -24,6 +24,7 @@ from cease_model.ssm import (
     directed_step,
     limb_envelopes,
     point_owners,
+    restart_held,
     separation,
     speed_scale,
     with_cloud_points,
@@ -71,6 +72,7 @@ class ArmDriver:
         self.reason = "start" if params.task is None else ""
         self.refused: tuple[int, str] = (0, "")
         self.k = 1.0  # the speed scale (1 without SSM)
+        self.clear_since: float | None = None  # since when SSM allows the arm it holds still to move (restart_held)
         self.sces: tuple[np.ndarray, ...] = (np.zeros(0, int), *[np.zeros((0, 3))] * 2, *[np.zeros(0)] * 3)
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
@@ -245,6 +247,7 @@ class ArmDriver:
             x, radius = self.sces[1], self.sces[3]
             gap = min(separation(x, radius, caps), separation(points, np.full(len(points), self.intrusion), caps))
             target = speed_scale(gap, speed, p)
+        target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
         return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))
