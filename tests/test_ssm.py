@@ -162,3 +162,43 @@ def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
         assert min(scales) < 0.5
     else:  # a still hand 0.75 m away: the arm hardly slows (it could still start toward the arm at a_h)
         assert min(scales) > 0.8
+
+
+def test_restart_held_waits_for_an_unbroken_clear_spell():
+    from cease_model.ssm import restart_held
+
+    assert restart_held(0.7, 0.4, None, 1.0, 0.5) == (0.7, None)  # moving: no hold
+    assert restart_held(0.0, 0.0, 0.9, 1.0, 0.5) == (0.0, None)  # held and still blocked: the spell broken
+    assert restart_held(0.7, 0.0, None, 1.0, 0.5) == (0.0, 1.0)  # held still: the spell starts
+    assert restart_held(0.7, 0.0, 1.0, 1.49, 0.5) == (0.0, 1.0)
+    assert restart_held(0.7, 0.0, 1.0, 1.5, 0.5) == (0.7, 1.0)  # clear for the delay: moves again
+    assert restart_held(0.7, 0.0, None, 1.0, 0.0) == (0.7, 1.0)  # no delay
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.5])
+def test_a_hand_that_flickers_away_does_not_restart_the_arm(delay):
+    bus = LockstepTransport()
+    p = replace(P, restart_delay=delay)
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=p))
+    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    near = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.1]
+    away = {(1.0, 1.2), (1.6, 9.0)}  # s: the hand's track swings off for 0.2 s, then leaves for good
+
+    def publish() -> None:
+        t = bus.now_ns() * 1e-9
+        x = near + np.array([0.0, 0.0, 3.0]) * any(a <= t < b for a, b in away)
+        sces = {"ids": np.zeros(1, np.int32), **{k: np.zeros((1, 3)) for k in "ovw"}, "x": x[None]}
+        sces |= {"cov": np.zeros((1, 4, 3, 3)), "u": np.ones(1), "radius": np.full(1, 0.05), "cpe": np.zeros(1)}
+        tracker.publish("sces", "cease/sces/v1", sces | {"cpe_total": 0.0, "frame_stamp_ns": 0})
+
+    bus.every(0.05, publish)
+    traj = min_jerk_segment(START, GOAL, 3.0, LIMITS, 0.2)
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    moving = []
+    bus.every(0.01, lambda: moving.append((bus.now_ns() * 1e-9, np.abs(driver.backend.reading().qd).max() > 1e-6)))
+    bus.run_until(3.0)
+    t, m = np.array(moving).T
+    assert m[(t > 0.9) & (t < 1.6)].any() == (delay == 0)  # held through the swing only with the delay
+    restart = t[(t > 1.6) & m.astype(bool)].min()
+    assert restart == pytest.approx(1.6 + delay, abs=0.07)  # after the hand left, the delay
