@@ -48,7 +48,8 @@ class SsmParams:
     own_sigma: float = 1.0  # share of an envelope's k_sigma σ_x growth that still makes a cloud point the part's
     v_unknown: float = 1.6  # m/s: how fast a cloud point no part explains is taken to come (the standard's v_h)
     cloud_intrusion: bool = False  # a cloud point's C is the self filter's padding (with_cloud_points' intrusion)
-    restart_delay: float = 0.5  # s: an arm SSM held still moves again once motion was allowed this long (restart_held)
+    restart_delay: float = 0.2  # s: an arm SSM held still moves again once motion was allowed this long (restart_held:
+    # two clouds of every rig in a row, at 10 Hz)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
