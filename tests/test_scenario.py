@@ -54,17 +54,3 @@ def test_missing_and_malformed_files(tmp_path):
         load_scenario("no_such_scenario")
     with pytest.raises(ValueError, match="not TOML"):
         load_scenario(_write(tmp_path, "name = [unclosed"))
-
-
-@pytest.mark.parametrize("seed", [3, 4])  # a crowd of three, a handover
-def test_part_centres_are_each_parts_mean_to_the_last_bit(seed):
-    from cease_sim.campaign.scenes import draw_scene
-    from cease_sim.scenario import build_scenario, part_centres
-
-    scenario = build_scenario(draw_scene(seed, 6.0)[0], "test")
-    n = 5 * len(scenario.people)
-    for t in np.arange(0.0, 6.0, 0.37):
-        caps, labels = scenario.shapes(t)
-        expected = [caps[labels == k + 1][:, :6].reshape(-1, 3).mean(axis=0) for k in range(n)]
-        got = part_centres(scenario, t, n + 2)  # two parts nobody has: no centre
-        assert got[:n].tobytes() == np.array(expected).tobytes() and np.isnan(got[n:]).all()

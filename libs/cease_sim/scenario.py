@@ -156,17 +156,8 @@ def build_scenario(raw: dict[str, Any], source: str) -> Scenario:
 def part_centres(scenario: Scenario, t: float, n_parts: int) -> np.ndarray:
     """Every part's centre ``(n_parts, 3)`` at ``t`` (the mean of its capsules' axis end points)."""
     caps, labels = scenario.shapes(t)
-    out = np.full((n_parts, 3), np.nan)
-    keep = (labels >= 1) & (labels <= n_parts)
-    if not keep.any():
-        return out
-    order = np.argsort(labels[keep], kind="stable")
-    lab, ends = np.repeat(labels[keep][order], 2), caps[keep][order, :6].reshape(-1, 3)
-    parts, starts, counts = np.unique(lab, return_index=True, return_counts=True)
-    rows = np.zeros((len(parts), counts.max(), 3))  # each part's end points in order, zeros after
-    rows[np.repeat(np.arange(len(parts)), counts), np.arange(len(lab)) - np.repeat(starts, counts)] = ends
-    total = rows[:, 0]
-    for k in range(1, rows.shape[1]):  # added one by one, as ``mean`` adds them (a zero adds nothing)
-        total = total + rows[:, k]
-    out[parts - 1] = total / counts[:, None]
+    out = np.zeros((n_parts, 3))
+    for k in range(n_parts):
+        mine = caps[labels == k + 1]
+        out[k] = mine[:, :6].reshape(-1, 3).mean(axis=0) if len(mine) else np.nan
     return out
