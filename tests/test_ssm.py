@@ -202,3 +202,23 @@ def test_a_hand_that_flickers_away_does_not_restart_the_arm(delay):
     assert m[(t > 0.9) & (t < 1.6)].any() == (delay == 0)  # held through the swing only with the delay
     restart = t[(t > 1.6) & m.astype(bool)].min()
     assert restart == pytest.approx(1.6 + delay, abs=0.07)  # after the hand left, the delay
+
+
+@pytest.mark.parametrize(
+    "field, value, named",
+    [
+        ("restart_delay", -0.1, "ssm.restart_delay"),
+        ("t_r", float("nan"), "ssm.t_r"),
+        ("a_h", 0.0, "ssm.a_h"),
+        ("rate", -1.0, "ssm.rate"),
+        ("onset", 0.0, None),
+    ],
+)
+def test_bad_ssm_parameters_name_the_field(field, value, named):
+    if named is None:  # allowed alone: T_r keeps eq. 1's divisors above 0
+        assert replace(P, **{field: value}).onset == 0.0
+        with pytest.raises(ValueError, match=r"ssm\.t_r \+ onset"):
+            replace(P, onset=0.0, t_r=0.0)
+        return
+    with pytest.raises(ValueError, match=named):
+        replace(P, **{field: value})

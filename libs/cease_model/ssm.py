@@ -22,8 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import check_positive
 from .geometry import capsule_clearance
 from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
+
+# SsmParams fields that may be 0 but not below (times, distances, deviations' weights, speeds of the unknown)
+_NON_NEGATIVE = ("t_r", "t_s", "c", "z", "onset", "k_sigma", "explained", "own_sigma", "v_unknown", "restart_delay")
 
 
 @dataclass(frozen=True)
@@ -50,6 +54,15 @@ class SsmParams:
     cloud_intrusion: bool = False  # a cloud point's C is the self filter's padding (with_cloud_points' intrusion)
     restart_delay: float = 0.2  # s: an arm SSM held still moves again once motion was allowed this long (restart_held:
     # two clouds of every rig in a row, at 10 Hz)
+
+    def __post_init__(self) -> None:
+        for name in _NON_NEGATIVE:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"ssm.{name}: must be finite and ≥ 0, got {value!r}")
+        sums = {"t_r + t_s": self.t_r + self.t_s, "t_r + onset": self.t_r + self.onset}  # eq. 1's divisors
+        for name, value in {**{n: getattr(self, n) for n in ("v_h", "a_h", "v_max", "rate")}, **sums}.items():
+            check_positive(f"ssm.{name}", value)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
