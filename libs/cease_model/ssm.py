@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import check_positive
+from .checks import check_positive, check_range
 from .geometry import capsule_clearance
 from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
 
@@ -57,12 +57,11 @@ class SsmParams:
 
     def __post_init__(self) -> None:
         for name in _NON_NEGATIVE:
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"ssm.{name}: must be finite and ≥ 0, got {value!r}")
-        sums = {"t_r + t_s": self.t_r + self.t_s, "t_r + onset": self.t_r + self.onset}  # eq. 1's divisors
-        for name, value in {**{n: getattr(self, n) for n in ("v_h", "a_h", "v_max", "rate")}, **sums}.items():
-            check_positive(f"ssm.{name}", value)
+            check_range(f"ssm.{name}", getattr(self, name), 0.0, np.inf)
+        for name in ("v_h", "a_h", "v_max", "rate"):
+            check_positive(f"ssm.{name}", getattr(self, name))
+        check_positive("ssm.t_r + t_s", self.t_r + self.t_s)  # eq. 1's divisors
+        check_positive("ssm.t_r + onset", self.t_r + self.onset)
 
 
 def protective_separation(v_r: np.ndarray | float, p: SsmParams) -> np.ndarray:
