@@ -13,6 +13,8 @@ import numpy as np
 from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
+from .track_truth import pooled as pooled_track_calibration
+from .track_truth import text as track_calibration_text
 
 ROW_FIELDS = [
     *("seed", "family", "task", "policy", "contacts_moving", "contact_moving_s", "contacts_stopped"),
@@ -86,6 +88,7 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "brier": round(float(np.mean((pairs[:, 0] - pairs[:, 1]) ** 2)), 4) if len(pairs) else None,
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,
         "wall_s_per_scene": round(float(np.mean([r["wall_s"] for r in runs])), 1),
+        "track_calibration": pooled_track_calibration(runs),
     }
 
 
@@ -199,6 +202,9 @@ def text_table(report: dict[str, Any]) -> str:
                     f"{p[f'{seconds}_per_scene']:.3f} s / scene "
                     f"{ci(p[f'{seconds}_per_scene_ci95'], 3)}"
                 )
+    for name, p in report["policies"].items():
+        if p.get("track_calibration"):
+            lines.append(track_calibration_text(name, p["track_calibration"]))
     if report.get("paired"):
         lines.append(paired_text(report["paired"]))
     return "\n".join(lines)

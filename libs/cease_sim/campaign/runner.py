@@ -93,6 +93,7 @@ def run_job(job: Job) -> dict[str, Any]:
     from ..human import PARTS
     from .metrics import ProgressMetric, run_summary
     from .ssm_truth import for_cell
+    from .track_truth import TrackCalibration
 
     reference = job.policy == REFERENCE
     scenario, cell = job_cell(job)
@@ -102,6 +103,7 @@ def run_job(job: Job) -> dict[str, Any]:
         observers["contact"] = lambda node: ContactMetric(node, scenario, cell.arm)
         observers["coverage"] = lambda node: CoverageMetric(node, n_parts, cell.min_pixels)
         observers["ssm_truth"] = lambda node: for_cell(node, scenario, cell)
+        observers["track_truth"] = lambda node: TrackCalibration(node, scenario, n_parts)
     start = time.perf_counter()
     run = run_lockstep(cell, job.duration, observers)
     o = run.observers
@@ -109,6 +111,7 @@ def run_job(job: Job) -> dict[str, Any]:
         summary = o["progress"].summary()
     else:
         summary = {**run_summary(o["contact"], o["coverage"], o["progress"]), **o["ssm_truth"].summary()}
+        summary |= o["track_truth"].summary()
     return {"seed": job.seed, "policy": job.policy, **summary, "wall_s": round(time.perf_counter() - start, 2)}
 
 

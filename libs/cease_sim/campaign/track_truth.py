@@ -1,0 +1,87 @@
+"""The tracker's stated uncertainty judged against the truth: at every SCE message, each tracked part's error in
+position and in velocity along each axis, in units of the SCE's own standard deviation there (the diagonal of its
+covariance's position and velocity blocks — what SSM's ``k_sigma σ`` margins, eq. 1's ``Z``, take it to be). For a
+calibrated tracker the rms is about 1 and ≈ 4.6 % of the axes lie beyond 2σ; above 1 the tracker is surer than it is
+right, and SSM's margins are thinner than they claim. Truth as in :mod:`.diagnose` and :mod:`.ssm_truth`: the
+scenario's part centres (the mean of a part's capsule axis ends), velocities by their change over :data:`DT`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cease_model.parts import PARTS
+from cease_runtime.bus import Message, Node
+
+from ..scenario import Scenario, part_centres
+
+DT = 0.01  # s: the truth's velocity is its centre's change over this interval before the SCEs' time
+BEYOND = 2.0  # σ: the share of axes farther off than this is reported (4.6 % for a Gaussian)
+FIELDS = ("axes", "x_sq", "x_beyond", "v_sq", "v_beyond")  # per part name: the sums pooled over runs
+
+
+@dataclass
+class TrackCalibration:
+    """Sums of squared normalised errors and of axes beyond :data:`BEYOND` σ, per part name (:data:`PARTS`)."""
+
+    node: Node
+    scenario: Scenario
+    n_parts: int
+    sums: dict[str, np.ndarray] = field(default_factory=lambda: {name: np.zeros(len(FIELDS)) for name in PARTS})
+
+    def __post_init__(self) -> None:
+        self.node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
+
+    def on_sces(self, msg: Message) -> None:
+        """Judge every SCE of a part the scenario has (centre finite) at the message's time."""
+        b, t = msg.body, msg.stamp_ns * 1e-9
+        x = part_centres(self.scenario, t, self.n_parts)
+        v = (x - part_centres(self.scenario, t - DT, self.n_parts)) / DT
+        for k, pid in enumerate(np.asarray(b["ids"], int)):
+            if not 1 <= pid <= self.n_parts or not np.isfinite(x[pid - 1]).all():
+                continue
+            sd = np.sqrt(np.diagonal(b["cov"][k], axis1=-2, axis2=-1))  # (4, 3): x, o, v, w blocks
+            z_x = (b["x"][k] - x[pid - 1]) / sd[0]
+            z_v = (b["v"][k] - v[pid - 1]) / sd[2]
+            row = (3, z_x @ z_x, np.sum(np.abs(z_x) > BEYOND), z_v @ z_v, np.sum(np.abs(z_v) > BEYOND))
+            self.sums[PARTS[(pid - 1) % len(PARTS)]] += row
+
+    def summary(self) -> dict[str, Any]:
+        """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
+        return {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
+
+
+def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None]] | None:
+    """Per part name and over all parts: the axes judged, the rms of the normalised position and velocity errors and
+    the share of axes beyond :data:`BEYOND` σ, over ``runs``; ``None`` if some run was made before it was measured."""
+    if not runs or any("track_calibration" not in r for r in runs):
+        return None
+    per = {name: np.sum([r["track_calibration"][name] for r in runs], axis=0) for name in PARTS}
+    per["all"] = np.sum(list(per.values()), axis=0)
+
+    def figures(s: np.ndarray) -> dict[str, float | int | None]:
+        n = int(s[0])
+        if not n:
+            return {"axes": 0, "x_rms": None, "x_beyond_2": None, "v_rms": None, "v_beyond_2": None}
+        return {
+            "axes": n,
+            "x_rms": round(float(np.sqrt(s[1] / n)), 3),
+            "x_beyond_2": round(float(s[2] / n), 4),
+            "v_rms": round(float(np.sqrt(s[3] / n)), 3),
+            "v_beyond_2": round(float(s[4] / n), 4),
+        }
+
+    return {name: figures(s) for name, s in per.items()}
+
+
+def text(policy: str, calibration: dict[str, dict[str, Any]]) -> str:
+    """One line per policy: the rms (and share beyond 2σ) of position and velocity errors in σ, per part."""
+
+    def cell(c: dict[str, Any], what: str) -> str:
+        rms, beyond = c[f"{what}_rms"], c[f"{what}_beyond_2"]
+        return "–" if rms is None else f"{rms:.2f} ({100 * beyond:.0f} %)"
+
+    parts = ", ".join(f"{name} {cell(c, 'x')} / {cell(c, 'v')}" for name, c in calibration.items())
+    return f"{policy:7s} track error / σ, rms (beyond 2σ), position / velocity: {parts}"

@@ -1,0 +1,53 @@
+"""The tracker's σ judged against the truth: errors in units of the SCE's own σ, per part, pooled over runs."""
+
+import numpy as np
+import pytest
+
+from cease_runtime.bus import Message, Node
+from cease_runtime.lockstep import LockstepTransport
+from cease_sim.campaign.track_truth import DT, FIELDS, TrackCalibration, pooled, text
+from cease_sim.human import PARTS, part_label
+from cease_sim.scenario import load_scenario, part_centres
+
+
+def _sces(ids, x, v, sd_x, sd_v):
+    cov = np.zeros((len(ids), 4, 3, 3))
+    cov[:, 0] = np.eye(3) * sd_x**2
+    cov[:, 1] = cov[:, 3] = np.eye(3) * 0.01
+    cov[:, 2] = np.eye(3) * sd_v**2
+    return {"ids": np.array(ids), "x": np.asarray(x, float), "v": np.asarray(v, float), "cov": cov}
+
+
+def test_errors_are_counted_in_the_sces_own_sigma_per_part():
+    scenario = load_scenario("handover")
+    n = len(scenario.people) * len(PARTS)
+    metric = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "track"), scenario, n)
+    t = 3.0
+    x = part_centres(scenario, t, n)
+    v = (x - part_centres(scenario, t - DT, n)) / DT
+    hand, body = part_label(0, PARTS.index("RH")), part_label(0, PARTS.index("Body"))
+    off = np.array([0.15, 0.0, -0.05])  # 3σ and 1σ of 5 cm along two axes: one beyond 2σ
+    first = _sces([hand], [x[hand - 1] + off], [v[hand - 1]], 0.05, 0.2)
+    ids, at = [hand, body, n + 1], [x[hand - 1] + off, x[body - 1], x[0]]
+    second = _sces(ids, at, [v[hand - 1] + 0.4, v[body - 1], v[0]], 0.05, 0.2)  # the hand's velocity 2σ off
+    for sces in (first, second):
+        metric.on_sces(Message("k", "cease/sces/v1", 1, round(t * 1e9), "tracker", sces))
+    rh, b = metric.sums["RH"], metric.sums["Body"]
+    assert rh == pytest.approx([6, 2 * (9 + 1), 2, 3 * 4, 0])  # 2σ is not beyond 2σ
+    assert b == pytest.approx([3, 0, 0, 0, 0])  # exact; the id beyond the scenario's parts is left out
+    report = pooled([metric.summary(), metric.summary()])
+    assert report["RH"] == {
+        "axes": 12,
+        "x_rms": round(np.sqrt(20 / 6), 3),
+        "x_beyond_2": 0.3333,
+        "v_rms": 1.414,
+        "v_beyond_2": 0.0,
+    }
+    assert report["all"]["axes"] == 18 and report["LA"]["x_rms"] is None  # a part never tracked has no figure
+    assert "RH 1.83 (33 %) / 1.41 (0 %)" in text("cease", report) and "LA – / –" in text("cease", report)
+
+
+def test_runs_made_before_it_was_measured_pool_to_nothing():
+    run = {"track_calibration": {name: [0.0] * len(FIELDS) for name in PARTS}}
+    assert pooled([run, {}]) is None and pooled([]) is None
+    assert pooled([run])["all"]["axes"] == 0
