@@ -141,10 +141,10 @@ def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
     assert directed_scale(np.zeros(0), zero[:0], zero[:0], zero[:0], zero[:0], 0.2, p) == 1.0
 
 
-@pytest.mark.parametrize("coming", [False, True])
-def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
+def _hand_above_the_path(p: SsmParams, coming: bool) -> tuple[object, list[float]]:
+    """A driver with SSM ``p`` on a 2 s sweep under a hand 0.75–0.81 m above its path (σ 1 cm), still or coming
+    down at 1.5 m/s: the driver and its speed scale every 50 ms."""
     bus = LockstepTransport()
-    p = replace(P, directed=True)
     driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=p))
     tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
     hand = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m from the nearest link
@@ -158,10 +158,23 @@ def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
     scales = []
     bus.every(0.05, lambda: scales.append(driver.k))
     bus.run_until(2.2)
+    return driver, scales
+
+
+@pytest.mark.parametrize("coming", [False, True])
+def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
+    scales = _hand_above_the_path(replace(P, directed=True), coming)[1]
     if coming:  # 1.5 m/s toward the arm 0.75 m away: the arm slows to less than half its speed
         assert min(scales) < 0.5
     else:  # a still hand 0.75 m away: the arm hardly slows (it could still start toward the arm at a_h)
         assert min(scales) > 0.8
+
+
+def test_a_position_sigma_floor_widens_the_separation_of_a_track_surer_than_it_is_right():
+    driver, scales = _hand_above_the_path(replace(P, directed=True, sigma_floor=0.3), False)
+    assert driver.sces[4] == pytest.approx([0.3])  # σ_x 1 cm taken as 30 cm; σ_v as published
+    assert driver.sces[5] == pytest.approx([0.01])
+    assert min(scales) < 0.5  # the still hand that hardly slowed the arm (above) now slows it
 
 
 def test_restart_held_waits_for_an_unbroken_clear_spell():
@@ -208,6 +221,7 @@ def test_a_hand_that_flickers_away_does_not_restart_the_arm(delay):
     "field, value, named",
     [
         ("restart_delay", -0.1, "ssm.restart_delay"),
+        ("sigma_floor", -0.01, "ssm.sigma_floor"),
         ("t_r", float("nan"), "ssm.t_r"),
         ("a_h", 0.0, "ssm.a_h"),
         ("rate", -1.0, "ssm.rate"),

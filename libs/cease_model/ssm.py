@@ -27,7 +27,10 @@ from .geometry import capsule_clearance
 from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
 
 # SsmParams fields that may be 0 but not below (times, distances, deviations' weights, speeds of the unknown)
-_NON_NEGATIVE = ("t_r", "t_s", "c", "z", "onset", "k_sigma", "explained", "own_sigma", "v_unknown", "restart_delay")
+_NON_NEGATIVE = (
+    *("t_r", "t_s", "c", "z", "onset", "k_sigma", "explained", "own_sigma", "v_unknown", "restart_delay"),
+    "sigma_floor",
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,8 @@ class SsmParams:
     cloud_intrusion: bool = False  # a cloud point's C is the self filter's padding (with_cloud_points' intrusion)
     restart_delay: float = 0.2  # s: an arm SSM held still moves again once motion was allowed this long (restart_held:
     # two clouds of every rig in a row, at 10 Hz)
+    sigma_floor: float = 0.0  # m: a tracked position's σ is taken to be at least this (directed form): the model error
+    # of its measurements, which fusing many of them does not shrink (campaign.track_truth)
 
     def __post_init__(self) -> None:
         for name in _NON_NEGATIVE:

@@ -110,7 +110,8 @@ class ArmDriver:
             if len(b[name]) != len(b["x"]):
                 raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
         sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
-        self.sces = (b["ids"], b["x"], b["v"], b["radius"], sigma[:, 0], sigma[:, 1])
+        floor = self.p.ssm.sigma_floor if self.p.ssm is not None else 0.0
+        self.sces = (b["ids"], b["x"], b["v"], b["radius"], np.maximum(sigma[:, 0], floor), sigma[:, 1])
         self.sces_kept += 1
 
     def on_cloud(self, msg: Message) -> None:
