@@ -28,7 +28,8 @@ DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.1, p_detect=0.6, revisit_tau=10.0, re
 
 # speed and separation monitoring in the campaign's cell (a sweep's `ssm.off=1`: none), the directed form with C 0
 # and Z_r 2 cm (the tracked position's uncertainty is Z_d), chosen on training campaign scenes 0–19, the clouds on
-# training scenes 100–149 and 300–399, their intrusion distance on 750–849 (README "Safety at scale", "Parameters")
+# training scenes 100–149 and 300–399, their intrusion distance on 750–849, the position σ's floor on 950–1049 (README
+# "Safety at scale", "Parameters")
 CAMPAIGN_SSM = SsmParams(
     c=0.0, z=0.02, rate=2.0, directed=True, a_h=2.0, k_sigma=1.0, clouds=True, cloud_intrusion=True, sigma_floor=0.1
 )
