@@ -24,7 +24,7 @@ def test_errors_are_counted_in_the_sces_own_sigma_per_part():
     metric = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "track"), scenario, n)
     t = 3.0
     x = part_centres(scenario, t, n)
-    v = (x - part_centres(scenario, t - DT, n)) / DT
+    v = (part_centres(scenario, t + DT, n) - part_centres(scenario, t - DT, n)) / (2 * DT)
     hand, body = part_label(0, PARTS.index("RH")), part_label(0, PARTS.index("Body"))
     off = np.array([0.15, 0.0, -0.05])  # 3σ and 1σ of 5 cm along two axes: one beyond 2σ
     first = _sces([hand], [x[hand - 1] + off], [v[hand - 1]], 0.05, 0.2)
@@ -51,3 +51,14 @@ def test_runs_made_before_it_was_measured_pool_to_nothing():
     run = {"track_calibration": {name: [0.0] * len(FIELDS) for name in PARTS}}
     assert pooled([run, {}]) is None and pooled([]) is None
     assert pooled([run])["all"]["axes"] == 0
+
+
+def test_a_track_claiming_no_uncertainty_is_judged_finite():
+    scenario = load_scenario("handover")
+    n = len(scenario.people) * len(PARTS)
+    metric = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "track"), scenario, n)
+    hand = part_label(0, PARTS.index("RH"))
+    sces = _sces([hand], [part_centres(scenario, 3.0, n)[hand - 1] + 0.01], np.zeros((1, 3)), 0.0, 0.0)
+    metric.on_sces(Message("k", "cease/sces/v1", 1, 3_000_000_000, "tracker", sces))
+    figures = pooled([metric.summary()])["RH"]
+    assert np.isfinite(figures["x_rms"]) and figures["x_beyond_2"] == 1.0  # 1 cm off a σ of 0 (taken as 1 µm)

@@ -3,7 +3,8 @@ position and in velocity along each axis, in units of the SCE's own standard dev
 covariance's position and velocity blocks — what SSM's ``k_sigma σ`` margins, eq. 1's ``Z``, take it to be). For a
 calibrated tracker the rms is about 1 and ≈ 4.6 % of the axes lie beyond 2σ; above 1 the tracker is surer than it is
 right, and SSM's margins are thinner than they claim. Truth as in :mod:`.diagnose` and :mod:`.ssm_truth`: the
-scenario's part centres (the mean of a part's capsule axis ends), velocities by their change over :data:`DT`."""
+scenario's part centres (the mean of a part's capsule axis ends), velocities by their central difference over
+±:data:`DT` (the oracle's)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from cease_runtime.bus import Message, Node
 
 from ..scenario import Scenario, part_centres
 
-DT = 0.01  # s: the truth's velocity is its centre's change over this interval before the SCEs' time
+DT = 0.01  # s: the truth's velocity is its centre's change from this long before the SCEs' time to this long after
 BEYOND = 2.0  # σ: the share of axes farther off than this is reported (4.6 % for a Gaussian)
 FIELDS = ("axes", "x_sq", "x_beyond", "v_sq", "v_beyond")  # per part name: the sums pooled over runs
 
@@ -38,11 +39,12 @@ class TrackCalibration:
         """Judge every SCE of a part the scenario has (centre finite) at the message's time."""
         b, t = msg.body, msg.stamp_ns * 1e-9
         x = part_centres(self.scenario, t, self.n_parts)
-        v = (x - part_centres(self.scenario, t - DT, self.n_parts)) / DT
+        ahead, behind = (part_centres(self.scenario, t + s, self.n_parts) for s in (DT, -DT))
+        v = (ahead - behind) / (2 * DT)
         for k, pid in enumerate(np.asarray(b["ids"], int)):
             if not 1 <= pid <= self.n_parts or not np.isfinite(x[pid - 1]).all():
                 continue
-            sd = np.sqrt(np.diagonal(b["cov"][k], axis1=-2, axis2=-1))  # (4, 3): x, o, v, w blocks
+            sd = np.sqrt(np.maximum(np.diagonal(b["cov"][k], axis1=-2, axis2=-1), 1e-12))  # x, o, v, w; σ 0: 1 µm
             z_x = (b["x"][k] - x[pid - 1]) / sd[0]
             z_v = (b["v"][k] - v[pid - 1]) / sd[2]
             row = (3, z_x @ z_x, np.sum(np.abs(z_x) > BEYOND), z_v @ z_v, np.sum(np.abs(z_v) > BEYOND))
