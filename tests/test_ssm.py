@@ -11,7 +11,7 @@ from cease_model.ssm import SsmParams, allowed_speed, protective_separation, sep
 from cease_model.trajectory import JointLimits, min_jerk_segment
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
-from services.arm_driver.service import ArmDriverParams
+from services.arm_driver.service import ArmDriver, ArmDriverParams
 
 P = SsmParams()
 ARM = load_jaka_zu7()
@@ -141,7 +141,7 @@ def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
     assert directed_scale(np.zeros(0), zero[:0], zero[:0], zero[:0], zero[:0], 0.2, p) == 1.0
 
 
-def _hand_above_the_path(p: SsmParams, coming: bool) -> tuple[object, list[float]]:
+def _hand_above_the_path(p: SsmParams, coming: bool) -> tuple[ArmDriver, list[float]]:
     """A driver with SSM ``p`` on a 2 s sweep under a hand 0.75–0.81 m above its path (σ 1 cm), still or coming
     down at 1.5 m/s: the driver and its speed scale every 50 ms."""
     bus = LockstepTransport()

@@ -26,10 +26,10 @@ from .checks import check_positive, check_range
 from .geometry import capsule_clearance
 from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
 
-# SsmParams fields that may be 0 but not below (times, distances, deviations' weights, speeds of the unknown)
+# SsmParams fields that may be 0 but not below
 _NON_NEGATIVE = (
-    *("t_r", "t_s", "c", "z", "onset", "k_sigma", "explained", "own_sigma", "v_unknown", "restart_delay"),
-    "sigma_floor",
+    *("t_r", "t_s", "onset", "restart_delay", "c", "z", "explained", "sigma_floor"),  # times and distances
+    *("k_sigma", "own_sigma", "v_unknown"),  # the deviations' weights, the unknown's speed
 )
 
 
