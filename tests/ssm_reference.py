@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 
 from cease_model.geometry import point_segment_distance
-from cease_model.ssm import SsmParams, directed_scale, directed_speeds
+from cease_model.ssm import SsmParams
+from cease_model.ssm_directed import directed_scale, directed_speeds
 
 
 def point_owners(points: np.ndarray, seg: np.ndarray, radius: np.ndarray) -> np.ndarray:

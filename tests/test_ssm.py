@@ -5,19 +5,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from arm_helpers import sim_driver
+from ssm_scenes import ABOVE, ARM, GOAL, LIMITS, START, sces_message, sweep
 
-from cease_model.arm import load_jaka_zu7
 from cease_model.ssm import SsmParams, allowed_speed, protective_separation, separation, speed_scale
-from cease_model.trajectory import JointLimits, min_jerk_segment
+from cease_model.trajectory import min_jerk_segment
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
 from services.arm_driver.service import ArmDriver, ArmDriverParams
 
 P = SsmParams()
-ARM = load_jaka_zu7()
-LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
-START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
-GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
 
 
 def test_protective_separation_is_iso_ts_15066_eq_1():
@@ -66,7 +62,7 @@ def test_the_driver_slows_as_an_sce_closes_in(near):
 
 
 def test_reach_distance_speeds_up_to_the_hand_speed():
-    from cease_model.ssm import reach_distance
+    from cease_model.ssm_directed import reach_distance
 
     assert reach_distance(0.0, 0.4, 5.0, 2.0) == pytest.approx(0.5 * 5.0 * 0.4**2)  # 2 m/s only at the end
     assert reach_distance(0.0, 1.0, 5.0, 2.0) == pytest.approx(0.4 + 2.0 * 0.6)  # 0.4 s to 2 m/s, then steady
@@ -74,7 +70,7 @@ def test_reach_distance_speeds_up_to_the_hand_speed():
 
 
 def test_directed_speeds_are_the_closing_rates():
-    from cease_model.ssm import directed_speeds
+    from cease_model.ssm_directed import directed_speeds
 
     caps = np.array([[0.0, 0, 0, 1, 0, 0, 0.1]])  # a link along x
     x = np.array([[0.5, 1.0, 0.0], [0.5, -1.0, 0.0]])
@@ -88,7 +84,8 @@ def test_directed_speeds_are_the_closing_rates():
 
 def test_a_limb_between_two_tracked_parts_is_an_envelope_too():
     from cease_model.parts import DEFAULT_PARTS, limb_links
-    from cease_model.ssm import directed_speeds, limb_envelopes
+    from cease_model.ssm import limb_envelopes
+    from cease_model.ssm_directed import directed_speeds
 
     links = limb_links(DEFAULT_PARTS, 2)
     assert links[:4] == ((1, 2), (2, 3), (1, 4), (4, 5)) and links[4] == (6, 7)
@@ -111,7 +108,8 @@ def test_the_body_is_its_torso_not_a_ball_at_its_centre():
     segment ± 0.4 m overlaps it."""
     from cease_cell.loading import _parts
     from cease_model.parts import DEFAULT_PARTS, part_extents
-    from cease_model.ssm import directed_speeds, limb_envelopes
+    from cease_model.ssm import limb_envelopes
+    from cease_model.ssm_directed import directed_speeds
 
     extents = part_extents(DEFAULT_PARTS, 2)
     assert extents == {1: (0.0, 0.0, 0.4), 6: (0.0, 0.0, 0.4)}  # the Body of each person, upright
@@ -127,7 +125,7 @@ def test_the_body_is_its_torso_not_a_ball_at_its_centre():
 
 
 def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
-    from cease_model.ssm import directed_scale, reach_distance
+    from cease_model.ssm_directed import directed_scale, reach_distance
 
     p = replace(P, directed=True, a_h=5.0, k_sigma=2.0)
     zero = np.zeros(1)
@@ -144,20 +142,8 @@ def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():
 def _hand_above_the_path(p: SsmParams, coming: bool) -> tuple[ArmDriver, list[float]]:
     """A driver with SSM ``p`` on a 2 s sweep under a hand 0.75–0.81 m above its path (σ 1 cm), still or coming
     down at 1.5 m/s: the driver and its speed scale every 50 ms."""
-    bus = LockstepTransport()
-    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=p))
-    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
-    hand = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m from the nearest link
-    sces = {"ids": np.zeros(1, np.int32), **{k: np.zeros((1, 3)) for k in "ow"}, "x": hand[None]}
-    sces |= {"v": np.array([[0.0, 0.0, -1.5 if coming else 0.0]]), "cov": np.tile(1e-4 * np.eye(3), (1, 4, 1, 1))}
-    sces |= {"u": np.ones(1), "radius": np.full(1, 0.05), "cpe": np.zeros(1), "cpe_total": 0.0, "frame_stamp_ns": 0}
-    bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
-    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
-    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
-    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
-    scales = []
-    bus.every(0.05, lambda: scales.append(driver.k))
-    bus.run_until(2.2)
+    v = np.array([[0.0, 0.0, -1.5 if coming else 0.0]])
+    driver, scales, _ = sweep(ArmDriverParams(ssm=p), sces_message(ABOVE[None], v))
     return driver, scales
 
 
@@ -172,8 +158,8 @@ def test_directed_ssm_stops_the_arm_for_a_hand_coming_at_it(coming):
 
 def test_a_position_sigma_floor_widens_the_separation_of_a_track_surer_than_it_is_right():
     driver, scales = _hand_above_the_path(replace(P, directed=True, sigma_floor=0.3), False)
-    assert driver.sces[4] == pytest.approx([0.3])  # σ_x 1 cm taken as 30 cm; σ_v as published
-    assert driver.sces[5] == pytest.approx([0.01])
+    assert driver.ssm.sces[4] == pytest.approx([0.3])  # σ_x 1 cm taken as 30 cm; σ_v as published
+    assert driver.ssm.sces[5] == pytest.approx([0.01])
     assert min(scales) < 0.5  # the still hand that hardly slowed the arm (above) now slows it
 
 

@@ -7,20 +7,15 @@ import numpy as np
 import pytest
 import ssm_reference
 from arm_helpers import sim_driver
+from ssm_scenes import ABOVE, ARM, LIMITS, START, sces_message, sweep
 
-from cease_model.arm import load_jaka_zu7
 from cease_model.depth_processing import isolated_points
 from cease_model.ssm import SsmParams, point_owners, with_cloud_points
-from cease_model.trajectory import JointLimits, min_jerk_segment
-from cease_runtime.bus import Node, QoS
+from cease_runtime.bus import Node
 from cease_runtime.lockstep import LockstepTransport
 from services.arm_driver.clouds import CloudPoints
 from services.arm_driver.service import ArmDriverParams
 
-ARM = load_jaka_zu7()
-LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
-START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
-GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
 P = SsmParams(directed=True, clouds=True)
 
 
@@ -89,32 +84,12 @@ def _scales(
 ) -> list[float]:
     """The driver's speed scale while the arm sweeps past ``point``, seen in every cloud (and tracked as a still
     part when ``tracked``, ``off`` m above it with position deviation ``sigma``)."""
-    bus = LockstepTransport()
     extra = {} if boxes is None else {"boxes": boxes}
-    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=params, **extra))
-    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
-    camera = Node(bus, "t", "perception", "left")
-    n = 1 if tracked else 0
-    track = point + np.array([0.0, 0.0, off])
-    sces = {"ids": np.zeros(n, np.int32), **{k: np.zeros((n, 3)) for k in "ovw"}, "x": np.tile(track, (n, 1))}
-    cov = np.tile(1e-4 * np.eye(3), (n, 4, 1, 1))
-    cov[:, 0] = sigma**2 * np.eye(3)
-    sces |= {"cov": cov, "u": np.ones(n), "radius": np.full(n, 0.05)}
-    sces |= {"cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
-    bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
-    cloud = {"rig": "left", "points": (point + BLOB).astype(np.float32)}
-    cloud |= {"camera_position": np.array([0.0, 0.5, 0.3]), "frame_stamp_ns": 0}
-    bus.every(0.1, lambda: camera.publish("obstacle_cloud", "cease/obstacle_cloud/v1", cloud))
-    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
-    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
-    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
-    scales: list[float] = []
-    bus.every(0.05, lambda: scales.append(driver.k))
-    bus.run_until(2.2)
-    return scales
+    track = (point + np.array([0.0, 0.0, off]))[None][: int(tracked)]
+    return sweep(ArmDriverParams(ssm=params, **extra), sces_message(track, sigma=sigma), point + BLOB)[1]
 
 
-POINT = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m above the nearest link
+POINT = ABOVE
 
 
 def test_a_still_tracked_part_hardly_slows_the_arm_but_the_same_object_untracked_does():
@@ -160,7 +135,7 @@ def test_the_directed_step_is_the_step_with_every_point_an_envelope():
     the compiled ``point_owners`` give, to the last bit, the scale and owners of the step before them
     (``ssm_reference``: every point one more envelope) — random scenes: the arm anywhere, its joints at up to
     3 rad/s; parts and cloud points within 2 m, at up to 2 m/s."""
-    from cease_model.ssm import directed_step
+    from cease_model.ssm_directed import directed_step
 
     rng, dt, seen = np.random.default_rng(7), 0.01, set()
     for _ in range(400):
@@ -186,7 +161,7 @@ def test_the_closing_speeds_of_envelopes_out_of_reach_are_not_computed():
     either way), one 0.6 m off or one at 9 m/s is not, nor anything when the arm moves at 20 m/s; what it computes
     is ``directed_speeds``' to the last bit."""
     from cease_model.scene_kernels import directed_closing
-    from cease_model.ssm import directed_scale, directed_speeds
+    from cease_model.ssm_directed import directed_scale, directed_speeds
 
     caps = np.array([[0.0, 0, 0, 1, 0, 0, 0.1]])
     seg = np.array([[[0.5, y, 0.0]] * 2 for y in (3.0, 0.6, 3.0)])
@@ -210,7 +185,7 @@ def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance
     """A still part's point 6 cm from a link that slides along its own axis (no approach): beyond the self filter's
     5 cm padding the directed form lets the link slide on; with ``C`` = the padding for the points, the hand that
     may reach unseen into the padding stops it. An unmonitored point's sphere starts at the padding too."""
-    from cease_model.ssm import directed_step
+    from cease_model.ssm_directed import directed_step
 
     campaign = replace(P, c=0.0, z=0.02, a_h=2.0, k_sigma=1.0)
     link = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.05]])
@@ -228,5 +203,5 @@ def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance
 def test_the_driver_takes_the_intrusion_distance_from_its_self_filter():
     node = Node(LockstepTransport(), "t", "arm_driver", "main")
     on = ArmDriverParams(ssm=replace(P, cloud_intrusion=True), paddings=(0.03, 0.07))
-    assert sim_driver(node, ARM, START, LIMITS, on).intrusion == 0.07
-    assert sim_driver(node, ARM, START, LIMITS, replace(on, ssm=P)).intrusion == 0.0
+    assert sim_driver(node, ARM, START, LIMITS, on).ssm.intrusion == 0.07
+    assert sim_driver(node, ARM, START, LIMITS, replace(on, ssm=P)).ssm.intrusion == 0.0

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cease_model.parts import body_reach, limb_links, mirror_groups, part_extents
+from cease_model.parts import body_reach, limb_links, mirror_groups, part_extents, part_names
 from cease_runtime.bus import Node
 from services.arm_driver.backend import ArmContext
 from services.arm_driver.service import ArmDriver, ArmDriverParams
@@ -56,6 +56,7 @@ def arm_driver_params(a: Assembly, instance: str) -> ArmDriverParams:
     fixed = {"task": None if a.planner else task, "horizon": coos.horizon, "steps": coos.steps}
     fixed["limbs"] = limb_links(a.cell.parts, a.cell.people)
     fixed["extents"] = part_extents(a.cell.parts, a.cell.people)
+    fixed["names"] = part_names(a.cell.parts, a.cell.people)
     fixed["boxes"] = a.cell.boxes
     if a.planner:  # SSM's clouds drop what the planner's octree drops
         planner = arm_planner_params(a, instance)

@@ -67,7 +67,7 @@ def owners_only(point_owners: Any, points: np.ndarray, seg: np.ndarray, grown: n
 
 def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
     """The arm driver's step: the cloud's envelopes now (the points captured ``age`` before 0), the directed scale."""
-    from cease_model.ssm import directed_step
+    from cease_model.ssm_directed import directed_step
 
     return directed_step(*cloud.at(0.0), caps, ahead, DT, t_s, p)
 

@@ -42,6 +42,12 @@ def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
     return 1 + person * n_parts + part
 
 
+def part_names(parts: tuple[Part, ...], people: int) -> dict[int, str]:
+    """``{part id: "person N <part>"}`` for ``people`` people (counted from 1, as an operator would)."""
+    n = len(parts)
+    return {part_label(i, k, n): f"person {i + 1} {p.name}" for i in range(people) for k, p in enumerate(parts)}
+
+
 def part_table(parts: tuple[Part, ...], people: int, attribute: str) -> dict[int, Any]:
     """``{part id: value}`` of ``attribute`` (``radius``, ``surface_offset``, ``rest_axis``) for ``people`` people."""
     return {part_label(i, k, len(parts)): getattr(p, attribute) for i in range(people) for k, p in enumerate(parts)}

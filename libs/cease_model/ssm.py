@@ -8,7 +8,8 @@ Two forms: the standard's default (one ``v_h`` = 1.6 m/s for everyone, the faste
 *directed* form the standard allows when the person's speed is monitored: per tracked part, ``v_h`` its speed toward
 the arm (tracked, plus ``k_σ`` standard deviations) which may still rise at ``a_h`` up to EN ISO 13855's 2 m/s within
 ``T_r + T_s``, ``v_r`` the arm's speed toward that part, ``Z_d`` grown by ``k_σ`` position standard deviations, and
-``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset.
+``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset
+(its computation: :mod:`.ssm_directed`).
 
 With ``clouds``, the depth points near the arm count too — the measured surface where a track is off, a hand the
 detector missed: a point inside a part's grown envelope as that part's surface, moving with it (the measured
@@ -24,7 +25,7 @@ import numpy as np
 
 from .checks import check_positive, check_range
 from .geometry import capsule_clearance
-from .scene_kernels import directed_closing, nearest_capsule, segment_clearance, step_clearance
+from .scene_kernels import nearest_capsule
 
 # SsmParams fields that may be 0 but not below
 _NON_NEGATIVE = (
@@ -139,7 +140,7 @@ class CloudEnvelopes:
     def at(self, now: float) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
         """The envelopes with the owned points moved on at their part's speed for their age, and the unmonitored
         spheres (centres, radii ``intrusion + v_h · age``: how far an object at ``v_h`` may have come since): the
-        arguments of :func:`directed_step`."""
+        arguments of :func:`~.ssm_directed.directed_step`."""
         seg, *rest = self.envelopes
         seg = seg.copy()
         seg[len(seg) - len(self.owned) :] = (self.owned + self.velocity * (now - self.owned_captured)[:, None])[:, None]
@@ -157,7 +158,7 @@ def with_cloud_points(
     """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points of a
     part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moving at the part's
     velocity, the part's speed deviation, no position deviation (measured) —, and the others apart, unmonitored, to
-    be kept from at ``v_h`` (:func:`directed_step`); ``captured`` (s) when each point was measured.
+    be kept from at ``v_h`` (:func:`~.ssm_directed.directed_step`); ``captured`` (s) when each point was measured.
 
     ``intrusion``: each point a sphere of this radius — ISO/TS 15066's intrusion distance ``C`` of a sensor blind
     near the arm: the self filter keeps no point within its padding of a link, so a hand resting on one shows only
@@ -185,12 +186,11 @@ def with_cloud_points(
     )
 
 
-def reach_distance(v0: np.ndarray | float, t: float, a_h: float, v_max: float) -> np.ndarray:
-    """How far (m) a part moving toward the arm at ``v0`` may come in ``t``: speeding up at ``a_h`` to ``v_max``
-    (at ``v0`` throughout when already faster) — the ``v_h (T_r + T_s)`` of eq. 1 for a monitored, accelerating part."""
-    v0 = np.asarray(v0, float)
-    t1 = np.clip((v_max - v0) / a_h, 0.0, t)
-    return v0 * t + 0.5 * a_h * t1**2 + a_h * t1 * (t - t1)
+def limb_pairs(ids: np.ndarray, links: tuple[tuple[int, int], ...]) -> np.ndarray:
+    """The rows ``(L, 2)`` in ``ids`` of the ``links`` (part id pairs) whose parts are both tracked: the limbs
+    :func:`limb_envelopes` appends, in its order."""
+    row = {int(i): k for k, i in enumerate(ids)}
+    return np.array([(row[a], row[b]) for a, b in links if a in row and b in row], int).reshape(-1, 2)
 
 
 def limb_envelopes(
@@ -207,83 +207,10 @@ def limb_envelopes(
     per segment: a link takes the smaller radius and the larger deviations (``fields[0]`` the radius, the rest
     deviations)."""
     x, v = np.asarray(x, float), np.asarray(v, float)
-    row = {int(i): k for k, i in enumerate(ids)}
-    pairs = np.array([(row[a], row[b]) for a, b in links if a in row and b in row], int).reshape(-1, 2)
+    pairs = limb_pairs(ids, links)
     half = np.array([(extents or {}).get(int(i), (0.0, 0.0, 0.0)) for i in ids], float).reshape(-1, 3)
     seg = np.concatenate([np.stack([x - half, x + half], axis=1), x[pairs]])
     vel = np.concatenate([np.stack([v, v], axis=1), v[pairs]])
     radius = np.concatenate([fields[0], np.min(fields[0][pairs], axis=1, initial=np.inf)])
     rest = [np.concatenate([f, np.max(f[pairs], axis=1, initial=0.0)]) for f in fields[1:]]
     return seg, vel, (radius, *rest)
-
-
-def directed_speeds(
-    seg: np.ndarray, vel: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per envelope segment ``(K, 2, 3)`` (a part's centre twice, or a limb's two ends): clearance of the segment to
-    the arm's capsules ``(C, 7)``, its speed toward the arm (ends moving at ``vel``) and the arm's toward it
-    (``caps`` → ``caps_next`` in ``dt``), both ≥ 0, as the rates at which each motion alone closes the clearance."""
-    seg, vel = np.asarray(seg, float), np.asarray(vel, float)
-    ends = np.stack([seg, seg + vel * dt, seg])  # now; the part moved; the arm moved — in one compiled call
-    d, d_h, d_r = segment_clearance(ends, np.ascontiguousarray(np.stack([caps, caps, caps_next]), dtype=float))
-    return d, _closing(d, d_h, dt), _closing(d, d_r, dt)
-
-
-def arm_closing(points: np.ndarray, caps: np.ndarray, caps_next: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
-    """:func:`directed_speeds` of still points ``(M, 3)`` without their own motion: clearance and the arm's speed
-    toward each."""
-    points = np.asarray(points, float).reshape(-1, 3)  # the point kernel: a zero-length segment's distances
-    d, d_r = step_clearance(np.stack([points, points]), np.ascontiguousarray(np.stack([caps, caps_next]), dtype=float))
-    return d, _closing(d, d_r, dt)
-
-
-def _closing(d: np.ndarray, d_next: np.ndarray, dt: float) -> np.ndarray:
-    return np.maximum((d - d_next) / dt, 0.0)
-
-
-def directed_scale(
-    d: np.ndarray, v_h: np.ndarray, v_r: np.ndarray, sigma_x: np.ndarray, sigma_v: np.ndarray, t_s: float, p: SsmParams
-) -> float:
-    """The speed scale that keeps every part's separation ``d`` (clearance minus its envelope radius) protective,
-    eq. 1 in the directed form with the arm's present stopping time ``t_s``: 0 where a part is closer than it may
-    come while the arm stops (``S_h + C + Z``), else ``min(1, allowed v_r / v_r)`` over the parts."""
-    if len(d) == 0:
-        return 1.0
-    s_h = reach_distance(np.asarray(v_h) + p.k_sigma * np.asarray(sigma_v), p.t_r + t_s, p.a_h, p.v_max)
-    room = np.asarray(d) - s_h - p.c - p.z - p.k_sigma * np.asarray(sigma_x)
-    allowed = np.maximum(room, 0.0) / (p.t_r + 0.5 * t_s)
-    scale = np.where(np.asarray(v_r) > 1e-9, allowed / np.maximum(v_r, 1e-9), 1.0)
-    return float(np.min(np.where(room <= 0.0, 0.0, np.minimum(scale, 1.0))))
-
-
-def directed_step(
-    envelopes: tuple[np.ndarray, ...],
-    unmonitored: tuple[np.ndarray, np.ndarray],
-    caps: np.ndarray,
-    caps_next: np.ndarray,
-    dt: float,
-    t_s: float,
-    p: SsmParams,
-) -> float:
-    """The directed form's speed scale (:func:`directed_scale`) over the envelopes ``(seg, vel, radius, sigma_x,
-    sigma_v)`` and the ``unmonitored`` spheres ``(centres, radii)`` of :meth:`CloudEnvelopes.at` — coming at
-    ``v_unknown`` whatever they did, so only their clearance and the arm's speed toward them are computed — the arm
-    moving ``caps`` → ``caps_next`` in ``dt`` and stopping in ``t_s``."""
-    seg, vel, radius, sigma_x, sigma_v = envelopes
-    reach = (p.k_sigma, p.t_r + t_s, p.a_h, p.v_max, p.c + p.z, p.t_r + 0.5 * t_s)
-    f = np.ascontiguousarray
-    d, v_h, v_r = directed_closing(f(seg), f(vel), radius, sigma_x, sigma_v, f(caps), f(caps_next), dt, reach)
-    centres, radii = unmonitored
-    if not len(centres):  # no clouds: the SCEs alone
-        return directed_scale(d - radius, v_h, v_r, sigma_x, sigma_v, t_s, p)
-    d_u, v_r_u = arm_closing(centres, caps, caps_next, dt)
-    zero = np.zeros(len(centres))
-    return directed_scale(
-        np.concatenate([d - radius, d_u - radii]),
-        np.concatenate([v_h, np.full(len(centres), p.v_unknown)]),
-        np.concatenate([v_r, v_r_u]),
-        np.concatenate([sigma_x, zero]),
-        np.concatenate([sigma_v, zero]),
-        t_s,
-        p,
-    )

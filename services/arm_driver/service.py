@@ -18,22 +18,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import (
-    CloudEnvelopes,
-    SsmParams,
-    directed_step,
-    limb_envelopes,
-    point_owners,
-    restart_held,
-    separation,
-    speed_scale,
-    with_cloud_points,
-)
+from cease_model.ssm import SsmParams, restart_held
 from cease_model.trajectory import SampledTrajectory
 from cease_runtime.bus import Message, Node, QoS
 
 from .backend import ArmBackend
 from .clouds import CloudPoints
+from .ssm_monitor import SsmMonitor
 from .watchdog import Watchdog, WatchdogParams, Watched
 
 Trajectory = Callable[[np.ndarray | float], np.ndarray]
@@ -53,6 +44,7 @@ class ArmDriverParams:
     ssm: SsmParams | None = None  # speed and separation monitoring (ISO/TS 15066) from the tracked SCEs
     limbs: tuple[tuple[int, int], ...] = ()  # part id pairs whose limb SSM keeps between their centres (the cell's)
     extents: dict[int, tuple[float, float, float]] = field(default_factory=dict)  # parts SSM keeps as x ∓ e
+    names: dict[int, str] = field(default_factory=dict)  # part id → its name in SSM's reason (the cell's)
     boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))  # the cell's known boxes (SSM's clouds)
     paddings: tuple[float, float] = (0.03, 0.05)  # m: cloud points this near a box / the arm are theirs (the planner's)
 
@@ -73,26 +65,20 @@ class ArmDriver:
         self.refused: tuple[int, str] = (0, "")
         self.k = 1.0  # the speed scale (1 without SSM)
         self.clear_since: float | None = None  # since when SSM allows the arm it holds still to move (restart_held)
-        self.sces: tuple[np.ndarray, ...] = (np.zeros(0, int), *[np.zeros((0, 3))] * 2, *[np.zeros(0)] * 3)
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
-        self.clouds: CloudPoints | None = None
-        self.sces_kept = 0  # SCE messages kept (SSM's envelopes are decided once per SCE or cloud)
-        self._envelopes: tuple = ((),)  # (what they were decided on, the CloudEnvelopes)
-        if params.ssm is not None:
-            node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
-            if params.ssm.clouds:
-                self.clouds = CloudPoints(arm, params.boxes, params.paddings)
+        self.ssm: SsmMonitor | None = None
+        if (p := params.ssm) is not None:
+            clouds = CloudPoints(arm, params.boxes, params.paddings) if p.clouds else None
+            intrusion = params.paddings[1] if p.cloud_intrusion else 0.0  # C of a point: the self filter's padding
+            self.ssm = SsmMonitor(p, arm, params.limbs, params.extents, params.names, clouds, intrusion)
+            node.subscribe("tracker", "main", "sces", "cease/sces/v1", lambda m: self.ssm.keep_sces(m.body))
+            if p.clouds:
                 node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
         node.timer(1.0 / params.control_hz, self.control)
         node.timer(1.0 / params.plan_rate_hz, self.publish_plan)
         node.timer(1.0 / params.status_hz, self.publish_status)
-
-    @property
-    def intrusion(self) -> float:
-        """SSM's intrusion distance for the cloud points (m): the self filter's padding with ``cloud_intrusion``."""
-        return self.p.paddings[1] if self.p.ssm is not None and self.p.ssm.cloud_intrusion else 0.0
 
     @property
     def q(self) -> np.ndarray:
@@ -103,43 +89,12 @@ class ArmDriver:
     def close(self) -> None:
         self.backend.close()
 
-    def on_sces(self, msg: Message) -> None:
-        """Keep each SCE's id, centre, velocity, radius and position and speed standard deviations (SSM's input)."""
-        b = msg.body
-        for name in ("ids", "v", "radius", "cov"):
-            if len(b[name]) != len(b["x"]):
-                raise ValueError(f"{name}: {len(b[name])} rows for {len(b['x'])} SCEs")
-        sigma = np.sqrt(np.max(np.diagonal(b["cov"][:, [0, 2]], axis1=-2, axis2=-1), axis=-1))
-        floor = self.p.ssm.sigma_floor if self.p.ssm is not None else 0.0
-        self.sces = (b["ids"], b["x"], b["v"], b["radius"], np.maximum(sigma[:, 0], floor), sigma[:, 1])
-        self.sces_kept += 1
-
     def on_cloud(self, msg: Message) -> None:
         """Keep a rig's cloud for SSM (skipped before the arm's first reading: the arm is not told from the rest)."""
         r = self.backend.reading()
         if r is not None:
             b = msg.body
-            self.clouds.insert(b["rig"], b["points"], b["frame_stamp_ns"] * 1e-9, r.q, self.node.now())
-
-    def envelopes(self) -> CloudEnvelopes:
-        """The SCEs as SSM's envelopes (:func:`limb_envelopes`) with the fresh cloud points, each a part's or
-        unmonitored (:func:`point_owners`, :func:`with_cloud_points`); decided once per SCE or cloud update (control
-        runs faster than both)."""
-        p, now = self.p.ssm, self.node.now()
-        fresh = self.clouds.fresh(now) if self.clouds is not None else ()
-        key = (self.sces_kept, self.clouds.inserted if self.clouds is not None else 0, fresh)
-        if self._envelopes[0] != key:
-            ids, x, v, *fields = self.sces
-            seg, vel, (radius, sigma_x, sigma_v) = limb_envelopes(
-                ids, x, v, tuple(fields), self.p.limbs, self.p.extents
-            )
-            points, captured = self.clouds.points(fresh) if self.clouds is not None else (np.zeros((0, 3)), np.zeros(0))
-            owners = point_owners(points, seg, radius + p.own_sigma * p.k_sigma * sigma_x + p.explained)
-            cloud = with_cloud_points(
-                (seg, vel, radius, sigma_x, sigma_v), points, captured, owners, p.v_unknown, self.intrusion
-            )
-            self._envelopes = (key, cloud)
-        return self._envelopes[1]
+            self.ssm.clouds.insert(b["rig"], b["points"], b["frame_stamp_ns"] * 1e-9, r.q, self.node.now())
 
     def _watch(self, params: WatchdogParams, watched: Watched) -> Watchdog:
         dog = Watchdog(params, watched)
@@ -230,24 +185,17 @@ class ArmDriver:
         self.mode, self.reason = "braking", reason
 
     def speed_scale(self, dt: float) -> float:
-        """Speed and separation monitoring: the scale the SCE envelopes allow (:mod:`cease_model.ssm`, standard or
-        directed form), changing as fast as the joints' accelerations allow (rising at most at ``rate``)."""
+        """Speed and separation monitoring: the scale SSM allows (:class:`.ssm_monitor.SsmMonitor`), held at 0 for
+        ``restart_delay`` after it stopped the arm, changing as fast as the joints' accelerations allow (rising at
+        most at ``rate``); its limit counted while the arm follows a trajectory."""
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
-        q_next, path_speed = path[1], np.abs(path[1] - r.q) / dt
+        path_speed = np.abs(path[1] - r.q) / dt
         curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
-        caps, ahead = self.arm.capsules_at(r.q), self.arm.capsules_at(q_next)
-        if p.directed:
-            t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
-            target = directed_step(*self.envelopes().at(self.node.now()), caps, ahead, dt, t_s, p)
-        else:
-            moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
-            speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
-            fresh = self.clouds.fresh(self.node.now()) if self.clouds is not None else ()
-            points = self.clouds.points(fresh)[0] if fresh else np.zeros((0, 3))
-            x, radius = self.sces[1], self.sces[3]
-            gap = min(separation(x, radius, caps), separation(points, np.full(len(points), self.intrusion), caps))
-            target = speed_scale(gap, speed, p)
+        t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
+        target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
+        if self.mode == "follow":
+            self.ssm.account(dt)
         target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
         change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
@@ -295,5 +243,6 @@ class ArmDriver:
             "speed_scale": round(self.k, 4),
             "refused_id": self.refused[0],
             "refused_reason": self.refused[1][:400],
+            **(self.ssm.fields() if self.ssm is not None else {}),
         }
         self.node.publish("arm_status", "cease/arm_status/v1", body, QoS.COMMAND)

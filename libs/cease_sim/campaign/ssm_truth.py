@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import SsmParams, directed_scale, directed_speeds, limb_envelopes
+from cease_model.ssm import SsmParams, limb_envelopes
+from cease_model.ssm_directed import directed_scale, directed_speeds
 from cease_runtime.bus import Message, Node, QoS
 
 from ..avoidance import MOVING_RAD_S
