@@ -24,6 +24,9 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert 0.0 <= p["coverage_avg"] <= 1.0 and (p["productivity"] is None or p["productivity"] >= 0.0)
     assert p["ssm_violations"] >= 0 and p["ssm_violation_s_per_scene"] >= 0.0 and p["near_misses_moving"] >= 0
     assert set(p["track_calibration"]) == {"Body", "RA", "RH", "LA", "LH", "all"}  # the tracker's σ against the truth
+    lost = p["ssm_lost_s_per_scene"]  # the driver's own account of what SSM took, by what limited it
+    assert set(lost) == {"part", "limb", "points", "unmonitored", "sigma"} and min(lost.values()) >= 0.0
+    assert "SSM took" in (tmp_path / "table.txt").read_text()
     assert (tmp_path / "scenes" / "scene-10000.toml").exists()
     assert {r.name for r in (tmp_path / "runs").iterdir()} == {"10000-reference.json", "10000-static.json"}
     with (tmp_path / "runs.csv").open() as f:

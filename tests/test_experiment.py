@@ -79,6 +79,8 @@ def test_experiment_command_writes_json_plots_and_recording(tmp_path):
         "/world/rigs/left/camera/depth",
         "/world/rigs/right/safe_region",
         "/cpe",
+        "/arm/speed_scale",
+        "/arm/ssm_limit",
     ):
         assert entity in schema, entity
 

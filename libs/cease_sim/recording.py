@@ -10,7 +10,7 @@ import rerun as rr
 from cease_cell.assembly import Assembly
 from cease_model.geometry import unit
 from cease_model.safe_region import SEEN
-from cease_runtime.bus import Message, Node
+from cease_runtime.bus import Message, Node, QoS
 
 
 def _capsules(rec: rr.RecordingStream, path: str, caps: np.ndarray, color: tuple[int, int, int]) -> None:
@@ -66,6 +66,8 @@ class Recorder:
         node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
         node.subscribe("tracker", "main", "safe_region/*", "cease/safe_region/v1", self.on_region)
         node.subscribe("arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state)
+        node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_arm_status, QoS.COMMAND)
+        self.ssm_limit: str | None = None  # the first status logs what limits the arm, if anything
         node.timer(0.1, self.log_people)
 
     def _time(self, msg: Message | None = None) -> None:
@@ -115,6 +117,17 @@ class Recorder:
         if self._every("arm", 5):
             self._time(msg)
             _capsules(self.rec, "world/arm", self.cell.arm.capsule_segments(msg.body["q"])[0], (120, 120, 200))
+
+    def on_arm_status(self, msg: Message) -> None:
+        """The speed scale, and what limits SSM's whenever that changes (a text log: "why is the arm slow")."""
+        self._time(msg)
+        self.rec.log("arm/speed_scale", rr.Scalars(msg.body["speed_scale"]))
+        limit = msg.body.get("ssm_limit", "")
+        if limit != self.ssm_limit:
+            gap = msg.body.get("ssm_gap_m")
+            text = f"SSM limited by {limit}, {gap:.3f} m away" if limit else "SSM: nothing limits the arm"
+            self.rec.log("arm/ssm_limit", rr.TextLog(text))
+            self.ssm_limit = limit
 
     def log_people(self) -> None:
         caps, _ = self.cell.world.shapes(self.node.now())

@@ -12,6 +12,9 @@
   (``rest_s − reference rest_s``, at least 0); ``held_s``: the time a protective stop holds it (the watchdog).
 - **Productivity**: task segments completed (the planner's segment counter) over those completed in the same
   scene with no people (the reference run), for the same duration.
+- **What SSM took**: the arm driver's own account (``arm_status``' ``ssm_lost_<kind>_s``): Σ (1 − speed scale) dt
+  while the arm followed a trajectory, by what limited the scale (a part, a limb, a part's depth points, an
+  unmonitored point), and the standard deviations' share of it (``sigma``).
 - **Visible coverage**: paper Table I's measure (``CoverageMetric``), Avg over the people's five parts.
 - **CPE over time** and its **calibration**: for each tracker message at ``t``, the predicted CPE of the arm's
   plan over the horizon (the driver's ``arm_plan``, 1 s) against whether the clearance fell below 5 cm
@@ -45,6 +48,7 @@ class ProgressMetric:
     resting: int = 0
     t: list[float] = field(default_factory=list)
     status: list[tuple[float, bool]] = field(default_factory=list)  # (time, held by a protective stop)
+    ssm_lost: dict[str, float] = field(default_factory=dict)  # the driver's latest ssm_lost_<kind>_s (kind → s)
 
     def __post_init__(self) -> None:
         n = self.node
@@ -62,6 +66,8 @@ class ProgressMetric:
 
     def on_status(self, msg: Message) -> None:
         self.status.append((msg.stamp_ns * 1e-9, bool(msg.body["stopped_by"])))
+        lost = {k[len("ssm_lost_") : -2]: v for k, v in msg.body.items() if k.startswith("ssm_lost_")}
+        self.ssm_lost = lost or self.ssm_lost
 
     @property
     def dt(self) -> float:
@@ -72,7 +78,22 @@ class ProgressMetric:
             "segments": self.segment,
             "rest_s": round(self.resting * self.dt, 3),
             "held_s": round(sum(b[0] - a[0] for a, b in pairwise(self.status) if a[1]), 3),
+            **({"ssm_lost_s": self.ssm_lost} if self.ssm_lost else {}),
         }
+
+
+def pooled_ssm_lost(runs: list[dict[str, Any]]) -> dict[str, float] | None:
+    """The mean per run of what SSM took (s, by kind, and the σ share); ``None`` unless every run has it (SSM off,
+    or runs made before the driver reported it)."""
+    if not runs or any("ssm_lost_s" not in r for r in runs):
+        return None
+    return {k: round(float(np.mean([r["ssm_lost_s"][k] for r in runs])), 3) for k in runs[0]["ssm_lost_s"]}
+
+
+def ssm_lost_text(policy: str, lost: dict[str, float]) -> str:
+    """One line per policy: what SSM took per scene, by kind, and the standard deviations' share of it."""
+    kinds = ", ".join(f"{k} {v:.2f}" for k, v in lost.items() if k != "sigma")
+    return f"{policy:7s} SSM took (s / scene while following, by what limited it): {kinds}; of it σ {lost['sigma']:.2f}"
 
 
 def mean_step(t: list[float]) -> float:
