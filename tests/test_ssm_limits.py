@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from ssm_scenes import ABOVE, sces_message, sweep
 
-from cease_model.parts import DEFAULT_PARTS, part_names
+from cease_model.parts import DEFAULT_PARTS, label_part, part_label, part_names
 from cease_model.ssm import SsmParams, limb_envelopes, with_cloud_points
 from cease_model.ssm_directed import LIMITS, directed_limit, directed_scale, directed_scales, envelope_rows
 from services.arm_driver.service import ArmDriverParams
@@ -17,9 +17,12 @@ NAMES = part_names(DEFAULT_PARTS, 2)
 LOST = ("part", "unmonitored", "sigma")
 
 
-def test_part_names_count_people_from_one():
+def test_part_names_count_people_from_one_and_labels_invert():
     assert NAMES[1] == "person 1 Body" and NAMES[3] == "person 1 RH" and NAMES[10] == "person 2 LH"
     assert len(NAMES) == 10
+    person, part = label_part(np.arange(1, 11))
+    np.testing.assert_array_equal(part_label(person, part), np.arange(1, 11))
+    assert tuple(label_part(8)) == (1, 2)  # person 2's RH
 
 
 def test_the_limit_is_the_row_with_the_smallest_scale_and_its_sigma_share():

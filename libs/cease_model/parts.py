@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Part:
@@ -40,6 +42,11 @@ MIRROR = {a: b for pair in MIRROR_PAIRS for a, b in (pair, pair[::-1])}
 def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
     """Id of a person's part in messages and label images (1-based; 0 is background)."""
     return 1 + person * n_parts + part
+
+
+def label_part(label: np.ndarray | int, n_parts: int = len(PARTS)) -> tuple[np.ndarray, np.ndarray]:
+    """The person and part indices of part ids ``label`` (:func:`part_label`'s inverse; ids ≥ 1)."""
+    return np.divmod(np.asarray(label) - 1, n_parts)
 
 
 def part_names(parts: tuple[Part, ...], people: int) -> dict[int, str]:

@@ -15,6 +15,7 @@ from cease_model.camera import PinholeCamera
 from cease_model.depth_processing import PartMeasurements, part_measurements
 from cease_model.detector_model import DetectorModelParams, TruthParts, apply_detector_model, person_sizes
 from cease_model.lifting import BODY_FROM_OPTICAL
+from cease_model.parts import label_part
 
 
 class Detector(Protocol):
@@ -83,7 +84,7 @@ class LabelDetector:
         from the ``usable`` pixels of ``labels``)."""
         n_parts, cam = len(self.names), self.ctx.camera
         ids = truth.ids.astype(int)
-        person, part = (ids - 1) // n_parts, (ids - 1) % n_parts
+        person, part = label_part(ids, n_parts)
         rot = rotation @ BODY_FROM_OPTICAL
         optical = (truth.positions - centre) @ rot
         scale = self.settings.detector_width / cam.width

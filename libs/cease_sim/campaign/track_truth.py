@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from cease_model.parts import PARTS
+from cease_model.parts import PARTS, label_part
 from cease_runtime.bus import Message, Node
 
 from ..scenario import Scenario, part_centres
@@ -48,7 +48,7 @@ class TrackCalibration:
             z_x = (b["x"][k] - x[pid - 1]) / sd[0]
             z_v = (b["v"][k] - v[pid - 1]) / sd[2]
             row = (3, z_x @ z_x, np.sum(np.abs(z_x) > BEYOND), z_v @ z_v, np.sum(np.abs(z_v) > BEYOND))
-            self.sums[PARTS[(pid - 1) % len(PARTS)]] += row
+            self.sums[PARTS[label_part(pid)[1]]] += row
 
     def summary(self) -> dict[str, Any]:
         """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
