@@ -37,6 +37,8 @@ TOPICS = {
     "cease/cpe": "std_msgs::msg::dds_::Float64_",
     "cease/protective_stop": "std_msgs::msg::dds_::Bool_",
     "cease/protective_stop_reason": "std_msgs::msg::dds_::String_",
+    "cease/speed_scale": "std_msgs::msg::dds_::Float64_",
+    "cease/ssm_limit": "std_msgs::msg::dds_::String_",
 }
 Q = np.array([0.3, 1.2, -0.8, 0.4, 1.1, -0.5])
 
@@ -68,6 +70,10 @@ def feed(t: LockstepTransport, region_size: int) -> dict[str, np.ndarray]:
         region = {"rig": rig, "depth": np.full(n, 1.2), "reason": np.ones(n, np.uint8), "source": np.arange(n)}
         tracker.publish(f"safe_region/{rig}", "cease/safe_region/v1", region)
     tracker.publish("sces", "cease/sces/v1", sces_body())
+    status = {"mode": "follow", "trajectory_id": 1, "stopped_by": "", "reason": "", "speed_scale": 0.4}
+    for scale in (0.4, 0.3):  # the same limit twice: sent once
+        body = status | {"speed_scale": scale, "ssm_limit": "person 1 RH", "ssm_gap_m": 0.342}
+        arm.publish("arm_status", "cease/arm_status/v1", body, QoS.COMMAND)
     Node(t, "c1", "arm_driver", "watchdog").publish(
         "protective_stop", "cease/protective_stop/v1", {"state": "stop", "reason": "tracker silent"}, QoS.COMMAND
     )
@@ -132,6 +138,8 @@ def test_bridge_in_lockstep_decodes_independently():
     assert decoded["cease/cpe"][-1].data == pytest.approx(0.03)
     assert decoded["cease/protective_stop"][-1].data is True
     assert decoded["cease/protective_stop_reason"][-1].data == "arm_driver/watchdog: tracker silent"
+    assert [m.data for m in decoded["cease/speed_scale"]] == pytest.approx([0.4, 0.3])
+    assert [m.data for m in decoded["cease/ssm_limit"]] == ["person 1 RH at 0.342 m"]
 
     tokens = [TOKEN.fullmatch(k) for k in bridge.ros.tokens]
     assert all(tokens), bridge.ros.tokens

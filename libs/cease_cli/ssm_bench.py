@@ -1,6 +1,7 @@
 """``cease bench ssm``: the arm driver's 100 Hz speed and separation monitoring step (directed form) with the depth
-points of ``SsmParams.clouds`` — ms per step for clouds of N points, and ms per cloud or SCE message (which part owns
-each point, the step's envelopes). In a source tree the step as it was before (``tests/ssm_reference.py``: every
+points of ``SsmParams.clouds`` — ms per step for clouds of N points (the driver's: the scale and what limits it;
+``scale only``: without the limit), and ms per cloud or SCE message (which part owns each point, the step's
+envelopes). In a source tree the step as it was before (``tests/ssm_reference.py``: every
 point an envelope of one list, the owners in numpy) is timed in the same run on the same inputs in alternating
 order, and the scales and owners compared.
 
@@ -48,7 +49,7 @@ def timed(forms: dict[str, Any], times: dict[str, list[float]], k: int) -> dict[
     for name in forms if k % 2 else reversed(forms):
         t0 = time.perf_counter()
         out[name] = forms[name]()
-        times[name].append(time.perf_counter() - t0)
+        times.setdefault(name, []).append(time.perf_counter() - t0)
     return out
 
 
@@ -66,7 +67,15 @@ def owners_only(point_owners: Any, points: np.ndarray, seg: np.ndarray, grown: n
 
 
 def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
-    """The arm driver's step: the cloud's envelopes now (the points captured ``age`` before 0), the directed scale."""
+    """The arm driver's step: the cloud's envelopes now (the points captured ``age`` before 0), the directed scale
+    and what limits it (``SsmMonitor.scale``)."""
+    from cease_model.ssm_directed import directed_inputs, directed_limit
+
+    return directed_limit(*directed_inputs(*cloud.at(0.0), caps, ahead, DT, t_s, p), t_s, p).scale
+
+
+def scale_only(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
+    """The same step's scale without what limits it."""
     from cease_model.ssm_directed import directed_step
 
     return directed_step(*cloud.at(0.0), caps, ahead, DT, t_s, p)
@@ -99,11 +108,11 @@ def run_ssm(args: argparse.Namespace) -> int:
         clouds = {"shipped": partial(decide, envelopes, points, -age, grown, p)}
         if ref is not None:
             clouds["reference"] = partial(owners_only, ref.point_owners, points, seg, grown)
-        cloud_times: dict[str, list[float]] = {k: [] for k in clouds}
+        cloud_times: dict[str, list[float]] = {}
         decided = [timed(clouds, cloud_times, k) for k in range(10)][-1]
         owner, cloud = decided["shipped"]
         same_owners = all(np.array_equal(owner, o) for o, _ in decided.values())
-        times: dict[str, list[float]] = {k: [] for k in clouds}
+        times: dict[str, list[float]] = {}
         differ = limited = 0
         for k in range(args.steps):
             q = start + np.array([0.8 * np.sin(k * DT * 1.25), 0, 0, 0, 0, 0])
@@ -111,6 +120,7 @@ def run_ssm(args: argparse.Namespace) -> int:
             caps, ahead = arm.capsules_at(q), arm.capsules_at(q + qd * DT)
             t_s = p.onset + float(np.max(np.abs(qd)) / 4.0)
             forms = {"shipped": partial(shipped, cloud, caps, ahead, t_s, p)}
+            forms["scale only"] = partial(scale_only, cloud, caps, ahead, t_s, p)
             if ref is not None:
                 forms["reference"] = partial(ref.step, envelopes, points, age, owner, caps, ahead, DT, t_s, p)
             scales = timed(forms, times, k)
@@ -118,7 +128,7 @@ def run_ssm(args: argparse.Namespace) -> int:
             limited += scales["shipped"] < 1.0
         out[str(n)] = {
             "owned": int((owner >= 0).sum()),
-            **{f"{form}_step_ms": percentiles(t) for form, t in times.items()},
+            **{f"{form.replace(' ', '_')}_step_ms": percentiles(t) for form, t in times.items()},
             **{f"{form}_cloud_ms": percentiles(t) for form, t in cloud_times.items()},
             "steps_limited": limited,
             "scales_differing": differ,
@@ -130,6 +140,7 @@ def run_ssm(args: argparse.Namespace) -> int:
     print(f"SSM step with cloud points, {args.steps} steps per size (ms p50 / p99; reference: the step before)")
     for n, f in out.items():
         line = f"  {n:>6s} points ({f['owned']:5d} a part's): step {_pair(f, 'shipped_step_ms')}"
+        line += f", the scale only {_pair(f, 'scale_only_step_ms')}"
         if ref is not None:
             line += f", reference {_pair(f, 'reference_step_ms')}; per cloud {_pair(f, 'shipped_cloud_ms')}"
             line += f", reference {_pair(f, 'reference_cloud_ms')}; scales differing {f['scales_differing']}"

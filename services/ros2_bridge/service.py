@@ -5,7 +5,9 @@ the arm's plan (for potential SCEs), each rig's obstacle cloud, protective stops
 (topic names relative to ``namespace`` unless absolute): ``joint_states`` (JointState, the URDF's joint names),
 ``/tf`` (the arm's links, each rig's pan and tilt links and camera optical frame), ``cease/sces`` (MarkerArray),
 ``cease/obstacles`` (PointCloud2, the newest cloud of every rig in one), ``cease/cpe`` (Float64),
-``cease/protective_stop`` (Bool) with ``cease/protective_stop_reason`` (String). Each publisher and the node carry
+``cease/protective_stop`` (Bool) with ``cease/protective_stop_reason`` (String), ``cease/speed_scale`` (Float64, the
+driver's speed scale at its status rate) with ``cease/ssm_limit`` (String, what limits SSM's scale, on change:
+"person 1 RH at 0.342 m", "" when nothing does). Each publisher and the node carry
 the liveliness tokens ``ros2 topic list`` and ``ros2 node list`` read. Stamps are the cell's time on the epoch.
 """
 
@@ -25,7 +27,7 @@ from cease_ros2.endpoint import Publisher, Ros2Node
 from cease_ros2.wire import Qos, check_distro, check_domain
 from cease_runtime.bus import Message, Node, QoS
 
-TOPICS = frozenset(("joint_states", "tf", "arm_tf", "sces", "potentials", "obstacles", "cpe", "protective_stop"))
+TOPICS = frozenset(("joint_states", "tf", "arm_tf", "sces", "potentials", "obstacles", "cpe", "protective_stop", "ssm"))
 SENSOR_QOS, TF_QOS = Qos(reliable=False, depth=5), Qos(depth=100)
 
 
@@ -74,6 +76,7 @@ class Ros2Bridge:
         self.cloud_fresh = False
         self.stops: dict[str, str] = {}
         self.stop_sent: tuple[bool, str] | None = None
+        self.limit_sent: str | None = None
         self.pubs: dict[str, Publisher] = {}
         on = params.topics
         self._publish_to(on, "joint_states", "joint_states", "sensor_msgs/msg/JointState")
@@ -100,8 +103,12 @@ class Ros2Bridge:
                 "cease/protective_stop_reason", "std_msgs/msg/String", priority=QoS.COMMAND
             )
             node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
-            node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_arm_status, QoS.COMMAND)
             node.timer(params.stop_republish_s, lambda: self.publish_stop(force=True))
+        self._publish_to(on, "ssm", "cease/speed_scale", "std_msgs/msg/Float64")
+        if "ssm" in on:
+            self.pubs["ssm_limit"] = self.ros.publisher("cease/ssm_limit", "std_msgs/msg/String")
+        if on & {"protective_stop", "ssm"}:
+            node.subscribe("arm_driver", "main", "arm_status", "cease/arm_status/v1", self.on_arm_status, QoS.COMMAND)
 
     def _publish_to(self, on: frozenset[str], name: str, topic: str, typename: str) -> None:
         if name in on:
@@ -186,10 +193,19 @@ class Ros2Bridge:
         self.publish_stop()
 
     def on_arm_status(self, msg: Message) -> None:
-        """The driver's view wins: the sources it lists hold the arm (with its reason where no request said why)."""
-        listed = [s for s in msg.body["stopped_by"].split(",") if s]
-        self.stops = {s: self.stops.get(s, msg.body["reason"]) for s in listed}
-        self.publish_stop()
+        """The driver's view wins: the sources it lists hold the arm (with its reason where no request said why);
+        its speed scale, and what limits SSM's when that changed."""
+        b, stamp = msg.body, self.epoch_ns(msg.stamp_ns)
+        if "stop" in self.pubs:
+            listed = [s for s in b["stopped_by"].split(",") if s]
+            self.stops = {s: self.stops.get(s, b["reason"]) for s in listed}
+            self.publish_stop()
+        if "ssm" in self.pubs:
+            self.pubs["ssm"].publish(convert.float64(self.msgs, b["speed_scale"]), stamp)
+            limit = f"{b['ssm_limit']} at {b['ssm_gap_m']:.3f} m" if b.get("ssm_limit") else ""
+            if limit != self.limit_sent:
+                self.pubs["ssm_limit"].publish(convert.string(self.msgs, limit), stamp)
+                self.limit_sent = limit
 
     def publish_stop(self, force: bool = False) -> None:
         state = (bool(self.stops), "; ".join(f"{src}: {why}" for src, why in sorted(self.stops.items())))
