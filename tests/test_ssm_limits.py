@@ -89,11 +89,11 @@ def test_an_untracked_object_in_the_cloud_is_an_unmonitored_point():
 
 
 @pytest.mark.parametrize("tracked", [True, False])
-def test_the_standard_form_tells_a_track_from_a_point(tracked):
+def test_the_standard_form_names_the_track_or_the_point(tracked):
     blob = np.stack(np.meshgrid(*[[-0.02, 0.0, 0.02]] * 3), axis=-1).reshape(-1, 3)
     p = SsmParams(clouds=True)  # one v_h for all: the arm slows for anything within its protective separation
     status = _status(p, cloud=None if tracked else ABOVE + blob, tracked=tracked)
-    assert status["limits"] == {"part" if tracked else "unmonitored point"}
+    assert status["limits"] == {"person 1 RH" if tracked else "unmonitored point"}
     assert status["ssm_lost_sigma_s"] == 0.0
     assert status[f"ssm_lost_{'part' if tracked else 'unmonitored'}_s"] > 0.0
 

@@ -88,11 +88,19 @@ def speed_scale(separation: float, v_r: float, p: SsmParams) -> float:
     return float(min(1.0, allowed_speed(separation, p) / v_r))
 
 
+def nearest_envelope(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> tuple[float, int]:
+    """Smallest distance from the arm's capsules ``(C, 7)`` to the SCE envelopes (centres ``x``, ``radius``) and
+    which envelope it is (``inf`` and −1 for none)."""
+    if len(x) == 0:
+        return float("inf"), -1
+    gaps = capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)
+    k = int(np.argmin(gaps))
+    return float(gaps[k]), k
+
+
 def separation(x: np.ndarray, radius: np.ndarray, caps: np.ndarray) -> float:
     """Smallest distance from the arm's capsules ``(C, 7)`` to the SCE envelopes (centres ``x``, ``radius``)."""
-    if len(x) == 0:
-        return float("inf")
-    return float(np.min(capsule_clearance(np.asarray(x, float), caps[None]) - np.asarray(radius)))
+    return nearest_envelope(x, radius, caps)[0]
 
 
 def restart_held(

@@ -16,6 +16,7 @@ from cease_model.ssm import (
     CloudEnvelopes,
     SsmParams,
     limb_envelopes,
+    nearest_envelope,
     point_owners,
     separation,
     speed_scale,
@@ -68,6 +69,7 @@ class SsmMonitor:
         self.kept = 0  # SCE messages kept (the envelopes are decided once per SCE or cloud)
         self._envelopes: tuple = ((),)  # (what they were decided on, the CloudEnvelopes, their rows)
         self.limit, self.kind, self.ledger = NO_LIMIT, "", SsmLedger()
+        self.part = -1  # the standard form's limiting part id (−1: none, or a point)
 
     def keep_sces(self, b: dict[str, Any]) -> None:
         """Keep each SCE's id, centre, velocity, radius and position and speed standard deviations (the position's
@@ -109,11 +111,12 @@ class SsmMonitor:
         speed = float(np.max(np.linalg.norm(moved, axis=-1))) / dt
         fresh = self.clouds.fresh(now) if self.clouds is not None else ()
         points = self.clouds.points(fresh)[0] if fresh else np.zeros((0, 3))
-        spheres = np.full(len(points), self.intrusion)
-        gaps = separation(self.sces[1], self.sces[3], caps), separation(points, spheres, caps)
+        gap, k = nearest_envelope(self.sces[1], self.sces[3], caps)
+        gaps = gap, separation(points, np.full(len(points), self.intrusion), caps)
         target = speed_scale(min(gaps), speed, self.p)
         row = -1 if target >= 1.0 else int(gaps[1] < gaps[0])
         self.limit, self.kind = SsmLimit(target, target, row, min(gaps)), ("", "part", "unmonitored")[row + 1]
+        self.part = int(self.sces[0][k]) if row == 0 else -1
         return target
 
     def account(self, dt: float) -> None:
@@ -122,11 +125,11 @@ class SsmMonitor:
 
     def reason(self) -> str:
         """What limits the arm, in words: ``person 1 RH``, ``limb person 1 RA–person 1 RH``, ``points of person 1
-        RH``, ``unmonitored point`` (``part`` in the standard form, which does not tell the parts apart); ``""``."""
+        RH``, ``unmonitored point`` (any cloud point in the standard form); ``""``."""
         row, kind = self.limit.row, self.kind
-        if kind in ("", "unmonitored") or not self.p.directed:
+        if kind in ("", "unmonitored"):
             return kind.replace("unmonitored", "unmonitored point")
-        a, b = self._envelopes[2][1][row]
+        a, b = self._envelopes[2][1][row] if self.p.directed else (self.part, -1)
         who = "–".join(self.names.get(int(i), f"part {i}") for i in (a, b) if i >= 0)
         return {"part": who, "limb": f"limb {who}", "points": f"points of {who}"}[kind]
 
