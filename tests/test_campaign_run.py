@@ -27,6 +27,8 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     lost = p["ssm_lost_s_per_scene"]  # the driver's own account of what SSM took, by what limited it
     assert set(lost) == {"part", "limb", "points", "unmonitored", "sigma"} and min(lost.values()) >= 0.0
     assert "SSM took" in (tmp_path / "table.txt").read_text()
+    modes = p["mode_s_per_scene"]  # the driver's time by mode, from its arm_status
+    assert set(modes) <= {"follow", "braking", "held", "waiting"} and 1.5 < sum(modes.values()) <= 2.0
     assert (tmp_path / "scenes" / "scene-10000.toml").exists()
     assert {r.name for r in (tmp_path / "runs").iterdir()} == {"10000-reference.json", "10000-static.json"}
     with (tmp_path / "runs.csv").open() as f:

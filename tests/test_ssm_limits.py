@@ -104,9 +104,12 @@ def test_without_ssm_the_status_has_no_ssm_fields():
 
 
 def test_the_campaign_pools_the_drivers_account_per_scene():
-    from cease_sim.campaign.metrics import pooled_ssm_lost, ssm_lost_text
+    from cease_sim.campaign.metrics import pooled_seconds, seconds_text
 
     runs = [{"ssm_lost_s": {"part": 1.0, "unmonitored": 0.5, "sigma": 0.4}}, {"ssm_lost_s": dict.fromkeys(LOST, 0.0)}]
-    assert pooled_ssm_lost(runs) == {"part": 0.5, "unmonitored": 0.25, "sigma": 0.2}
-    assert pooled_ssm_lost([*runs, {}]) is None and pooled_ssm_lost([]) is None  # SSM off, or an older run
-    assert ssm_lost_text("cease", {"part": 0.5, "sigma": 0.2}).endswith("part 0.50; of it σ 0.20")
+    assert pooled_seconds(runs, "ssm_lost_s") == {"part": 0.5, "unmonitored": 0.25, "sigma": 0.2}
+    assert pooled_seconds([*runs, {}], "ssm_lost_s") is None and pooled_seconds([], "ssm_lost_s") is None
+    modes = [{"mode_s": {"follow": 8.0, "held": 2.0}}, {"mode_s": {"follow": 6.0, "waiting": 1.0}}]
+    assert pooled_seconds(modes, "mode_s") == {"follow": 7.0, "held": 1.0, "waiting": 0.5}  # a mode not seen: 0
+    text = seconds_text("cease", "SSM took", {"part": 0.5, "sigma": 0.2}, skip="sigma")
+    assert text.endswith("SSM took (s / scene): part 0.50")

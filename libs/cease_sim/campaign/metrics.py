@@ -12,6 +12,9 @@
   (``rest_s − reference rest_s``, at least 0); ``held_s``: the time a protective stop holds it (the watchdog).
 - **Productivity**: task segments completed (the planner's segment counter) over those completed in the same
   scene with no people (the reference run), for the same duration.
+- **The driver's time by mode** (``mode_s``, from its ``arm_status``): ``follow`` (a trajectory), ``braking``,
+  ``held`` (a protective stop holds it: ``held_s``) and ``waiting`` (holding with no stop: for the planner's next
+  trajectory).
 - **What SSM took**: the arm driver's own account (``arm_status``' ``ssm_lost_<kind>_s``): Σ (1 − speed scale) dt
   while the arm followed a trajectory, by what limited the scale (a part, a limb, a part's depth points, an
   unmonitored point), and the standard deviations' share of it (``sigma``).
@@ -47,7 +50,7 @@ class ProgressMetric:
     states: int = 0
     resting: int = 0
     t: list[float] = field(default_factory=list)
-    status: list[tuple[float, bool]] = field(default_factory=list)  # (time, held by a protective stop)
+    status: list[tuple[float, str]] = field(default_factory=list)  # (time, mode: follow, braking, held, waiting)
     ssm_lost: dict[str, float] = field(default_factory=dict)  # the driver's latest ssm_lost_<kind>_s (kind → s)
 
     def __post_init__(self) -> None:
@@ -65,9 +68,18 @@ class ProgressMetric:
         self.resting += bool(np.abs(msg.body["qd"]).max() <= MOVING_RAD_S)
 
     def on_status(self, msg: Message) -> None:
-        self.status.append((msg.stamp_ns * 1e-9, bool(msg.body["stopped_by"])))
+        b = msg.body
+        mode = "held" if b["stopped_by"] else {"holding": "waiting"}.get(b["mode"], b["mode"])
+        self.status.append((msg.stamp_ns * 1e-9, mode))
         lost = {k[len("ssm_lost_") : -2]: v for k, v in msg.body.items() if k.startswith("ssm_lost_")}
         self.ssm_lost = lost or self.ssm_lost
+
+    def mode_s(self) -> dict[str, float]:
+        """Seconds in each mode, each status until the next (the driver publishes at 10 Hz and on every change)."""
+        out: dict[str, float] = {}
+        for (t, mode), (t_next, _) in pairwise(self.status):
+            out[mode] = out.get(mode, 0.0) + t_next - t
+        return {mode: round(s, 3) for mode, s in out.items()}
 
     @property
     def dt(self) -> float:
@@ -77,23 +89,24 @@ class ProgressMetric:
         return {
             "segments": self.segment,
             "rest_s": round(self.resting * self.dt, 3),
-            "held_s": round(sum(b[0] - a[0] for a, b in pairwise(self.status) if a[1]), 3),
+            "held_s": self.mode_s().get("held", 0.0),
+            "mode_s": self.mode_s(),
             **({"ssm_lost_s": self.ssm_lost} if self.ssm_lost else {}),
         }
 
 
-def pooled_ssm_lost(runs: list[dict[str, Any]]) -> dict[str, float] | None:
-    """The mean per run of what SSM took (s, by kind, and the σ share); ``None`` unless every run has it (SSM off,
-    or runs made before the driver reported it)."""
-    if not runs or any("ssm_lost_s" not in r for r in runs):
+def pooled_seconds(runs: list[dict[str, Any]], key: str) -> dict[str, float] | None:
+    """The mean per run of the seconds by name in each run's ``key`` (``ssm_lost_s``, ``mode_s``; a name a run lacks
+    counts 0); ``None`` unless every run has it (SSM off, or runs made before it was measured)."""
+    if not runs or any(key not in r for r in runs):
         return None
-    return {k: round(float(np.mean([r["ssm_lost_s"][k] for r in runs])), 3) for k in runs[0]["ssm_lost_s"]}
+    names = dict.fromkeys(name for r in runs for name in r[key])
+    return {name: round(float(np.mean([r[key].get(name, 0.0) for r in runs])), 3) for name in names}
 
 
-def ssm_lost_text(policy: str, lost: dict[str, float]) -> str:
-    """One line per policy: what SSM took per scene, by kind, and the standard deviations' share of it."""
-    kinds = ", ".join(f"{k} {v:.2f}" for k, v in lost.items() if k != "sigma")
-    return f"{policy:7s} SSM took (s / scene while following, by what limited it): {kinds}; of it σ {lost['sigma']:.2f}"
+def seconds_text(policy: str, what: str, seconds: dict[str, float], skip: str = "") -> str:
+    """One line per policy: ``what`` (s / scene) by name, ``skip`` left out."""
+    return f"{policy:7s} {what} (s / scene): " + ", ".join(f"{k} {v:.2f}" for k, v in seconds.items() if k != skip)
 
 
 def mean_step(t: list[float]) -> float:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import pooled_ssm_lost, ssm_lost_text
+from .metrics import pooled_seconds, seconds_text
 from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
@@ -90,7 +90,8 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,
         "wall_s_per_scene": round(float(np.mean([r["wall_s"] for r in runs])), 1),
         "track_calibration": pooled_track_calibration(runs),
-        "ssm_lost_s_per_scene": pooled_ssm_lost(runs),
+        "ssm_lost_s_per_scene": pooled_seconds(runs, "ssm_lost_s"),
+        "mode_s_per_scene": pooled_seconds(runs, "mode_s"),
     }
 
 
@@ -207,8 +208,11 @@ def text_table(report: dict[str, Any]) -> str:
     for name, p in report["policies"].items():
         if p.get("track_calibration"):
             lines.append(track_calibration_text(name, p["track_calibration"]))
-        if p.get("ssm_lost_s_per_scene"):
-            lines.append(ssm_lost_text(name, p["ssm_lost_s_per_scene"]))
+        if p.get("mode_s_per_scene"):
+            lines.append(seconds_text(name, "the arm driver's time by mode", p["mode_s_per_scene"]))
+        if lost := p.get("ssm_lost_s_per_scene"):
+            what = "SSM took while following, by what limited it"
+            lines.append(seconds_text(name, what, lost, skip="sigma") + f"; of it σ {lost['sigma']:.2f}")
     if report.get("paired"):
         lines.append(paired_text(report["paired"]))
     return "\n".join(lines)
