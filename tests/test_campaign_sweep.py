@@ -90,3 +90,16 @@ def test_a_planner_override_reaches_the_arm_planner():
     assert arm_planner_params(cell.assembly, "main").planner.sce_padding == 0.2
     with pytest.raises(ValueError, match="unknown parameter 'planner.nope'"):
         cell_overrides({"planner.nope": 1.0})
+
+
+def test_a_watchdog_override_reaches_the_arm_driver():
+    from cease_cell.builders import arm_driver_params
+    from cease_sim.cell import Cell
+    from cease_sim.scenario import load_scenario
+
+    guard = cell_overrides({"watchdog.cpe_threshold": 1.0, "watchdog.resume_after": 0.25})["guard"]
+    cell = Cell(load_scenario("handover"), planner=True, guard=guard)
+    watchdog = arm_driver_params(cell.assembly, "main").watchdog
+    assert (watchdog.cpe_threshold, watchdog.resume_after, watchdog.cpe_grace) == (1.0, 0.25, 0.15)
+    with pytest.raises(ValueError, match="unknown parameter 'watchdog.enabled'"):
+        cell_overrides({"watchdog.enabled": 0.0})  # the cell's watchdog field says that

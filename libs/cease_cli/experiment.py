@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="NAME=V1,V2",
         help="a Cell field (scheduler_hz, min_pixels), a CoosParams field (gamma, alpha, smooth_sigma, a_max, ...), "
-        "ssm.<field>, tracker.<field>, potentials.<field> or planner.<field>",
+        "ssm.<field>, tracker.<field>, potentials.<field>, planner.<field> or watchdog.<field>",
     )
     sweep.add_argument("--out", type=Path, default=Path("out"))
     sweep.add_argument(

@@ -16,8 +16,8 @@ def policies(text: str, extra: tuple[str, ...] = ()) -> list[str]:
 
 
 def param_grid(specs: list[str], campaign: bool = False) -> list[dict[str, float]]:
-    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.``, ``potentials.`` and
-    ``planner.<field>``."""
+    """The settings of ``--param`` specs; on a campaign also ``ssm.``, ``tracker.``, ``potentials.``, ``planner.``
+    and ``watchdog.<field>``."""
     import itertools
 
     from cease_model.coos import CoosParams

@@ -36,6 +36,7 @@ class Cell:
     viewer: bool = False  # the recorder spawns a rerun viewer instead of writing a file
     planner: bool = False  # the arm planner replans around what was seen (else the arm follows the scenario)
     watchdog: bool | None = None  # the arm driver's watchdog (default: on with the planner)
+    guard: dict[str, float] = field(default_factory=dict)  # the watchdog's WatchdogParams set (its CPE gate, resume)
     ssm: SsmParams | None = None  # speed and separation monitoring on the arm driver (ISO/TS 15066)
     planning_thread: bool = False  # the planner plans off its service thread (for real-time deployments)
     oracle: bool = False  # the tracker knows the people exactly (:mod:`.oracle`): a bound, not a policy
@@ -46,7 +47,9 @@ class Cell:
         """The deploy-file tables this cell amounts to (what ``cease check`` would show for it)."""
         services: dict[str, dict[str, Any]] = {
             "scheduler": {"params": {"policy": self.policy, "rate_hz": self.scheduler_hz}},
-            "arm_driver": {"params": {"watchdog": {} if self.watchdog is None else {"enabled": self.watchdog}}},
+            "arm_driver": {
+                "params": {"watchdog": self.guard | ({} if self.watchdog is None else {"enabled": self.watchdog})}
+            },
             "tracker": {"params": dict(self.tracker)},
         }
         if self.planning:

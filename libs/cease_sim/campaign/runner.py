@@ -33,13 +33,15 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
     fields (and its potentials' ``potentials.<field>``) replaced, ``ssm`` from the campaign's
     :data:`~cease_cell.description.CAMPAIGN_SSM` with ``ssm.<field>`` replaced (``ssm.off=1``: none), the tracker's
-    ``tracker.<field>``, the arm planner's ``planner.<field>`` (its ``PlannerParams``), and the ``Cell`` fields (cast
+    ``tracker.<field>``, the arm planner's ``planner.<field>`` (its ``PlannerParams``), the arm driver's watchdog's
+    ``watchdog.<field>`` (its ``WatchdogParams``: the CPE gate, the resume), and the ``Cell`` fields (cast
     to their type); an unknown name raises ``ValueError``."""
     from cease_cell.description import CAMPAIGN_SSM, DEFAULT_COOS
     from cease_model.coos import CoosParams
     from cease_model.planning import PlannerParams
     from cease_model.safe_region import PotentialParams
     from cease_model.ssm import SsmParams
+    from services.arm_driver.watchdog import WatchdogParams
     from services.tracker.service import TrackerParams
 
     from ..cell import Cell
@@ -49,6 +51,7 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
         "tracker.": set(TrackerParams.__dataclass_fields__),
         "potentials.": set(PotentialParams.__dataclass_fields__),
         "planner.": set(PlannerParams.__dataclass_fields__),
+        "watchdog.": set(WatchdogParams.__dataclass_fields__) - {"enabled", "ages"},
     }
     group = {p: {k[len(p) :]: v for k, v in params.items() if k.startswith(p)} for p in known}
     coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
@@ -62,6 +65,8 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
         out["tracker"] = group["tracker."]
     if group["planner."]:
         out["planning"] = group["planner."]
+    if group["watchdog."]:
+        out["guard"] = group["watchdog."]
     ssm = group["ssm."]
     ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in ssm.items() if k != "off"}
     out["ssm"] = None if ssm.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
