@@ -10,6 +10,7 @@ import pytest
 
 from cease_cli import campaign as campaign_cli
 from cease_sim.campaign import run_campaign
+from services.arm_driver.watchdog import HOLDS
 
 
 def test_a_tiny_campaign_writes_its_report(tmp_path):
@@ -29,6 +30,9 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert "SSM took" in (tmp_path / "table.txt").read_text()
     modes = p["mode_s_per_scene"]  # the driver's time by mode, from its arm_status
     assert set(modes) <= {"follow", "braking", "held", "waiting"} and 1.5 < sum(modes.values()) <= 2.0
+    held = p["held_by_s_per_scene"]  # the held time by cause, from the driver's own count
+    assert set(held) == set(HOLDS) and sum(held.values()) == pytest.approx(modes.get("held", 0.0), abs=0.1)
+    assert "protective stops held the arm, by cause" in (tmp_path / "table.txt").read_text()
     assert (tmp_path / "scenes" / "scene-10000.toml").exists()
     assert {r.name for r in (tmp_path / "runs").iterdir()} == {"10000-reference.json", "10000-static.json"}
     with (tmp_path / "runs.csv").open() as f:

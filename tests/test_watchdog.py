@@ -9,7 +9,7 @@ from cease_model.trajectory import JointLimits, min_jerk_segment
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
 from services.arm_driver.service import ArmDriverParams
-from services.arm_driver.watchdog import Stream, Watchdog, WatchdogParams, Watched
+from services.arm_driver.watchdog import Stream, Watchdog, WatchdogParams, Watched, hold_cause
 
 ARM = load_jaka_zu7()
 LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
@@ -105,3 +105,25 @@ def test_faults_name_what_is_wrong():
     dog.seen("feeder/main/beat", 0.0)
     dog.liveliness("feeder/main", True)
     assert dog.faults(0.1) == [] and dog.faults(0.2) == ["feeder/main/beat 200 ms old"]
+
+
+def test_the_driver_counts_what_held_the_arm_by_cause():
+    start = Rig()
+    start.bus.run_until(1.0)  # all fresh from the first tick: the resume wait alone
+    assert start.driver.held == pytest.approx({"arm": 0, "inputs": 0, "cpe": 0, "resume": 0.5, "request": 0}, abs=0.015)
+    stale = Rig(quiet_at=1.5)
+    stale.send(1.0, 1)
+    stale.bus.run_until(3.0)  # stopped at ≈ 1.6 s, never resumed
+    assert stale.driver.held["inputs"] == pytest.approx(1.4, abs=0.03) and stale.driver.held["cpe"] == 0.0
+    high = Rig(cpe=0.95)
+    high.send(0.1, 1)
+    high.bus.run_until(1.2)
+    assert high.driver.held["cpe"] > 0.5 and high.driver.held["inputs"] <= 0.01  # the first tick
+    assert sum(high.driver.held.values()) == pytest.approx(1.2, abs=0.015)  # held from the start to the end
+
+
+def test_hold_cause_names_one_cause_first_first():
+    cpe, stale = "CPE 0.95 > 0.8 for 0.15 s after the last plan", "feeder/main/beat 200 ms old"
+    assert hold_cause({"arm", "watchdog"}, [stale]) == "arm"
+    assert hold_cause({"watchdog"}, [cpe, stale]) == "inputs" and hold_cause({"watchdog"}, [cpe]) == "cpe"
+    assert hold_cause({"watchdog"}, []) == "resume" and hold_cause({"scheduler"}, []) == "request"

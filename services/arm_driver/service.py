@@ -7,7 +7,8 @@ it holds its start until the planner's trajectory arrives. A trajectory that doe
 or arrives while a protective stop holds the arm, is refused: ``arm_status`` names its id and the reason. A
 protective stop (any service may ask; the backend's own faults count as one) brakes along the current path within
 the joint acceleration limits and holds; the arm moves again only once every stopping source has released it and a
-new trajectory has arrived.
+new trajectory has arrived. ``arm_status`` counts the seconds stops held the arm by cause (``held_<cause>_s``,
+:func:`.watchdog.hold_cause`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from cease_runtime.bus import Message, Node, QoS
 from .backend import ArmBackend
 from .clouds import CloudPoints
 from .ssm_monitor import SsmMonitor
-from .watchdog import Watchdog, WatchdogParams, Watched
+from .watchdog import HOLDS, Watchdog, WatchdogParams, Watched, hold_cause
 
 Trajectory = Callable[[np.ndarray | float], np.ndarray]
 
@@ -65,6 +66,8 @@ class ArmDriver:
         self.refused: tuple[int, str] = (0, "")
         self.k = 1.0  # the speed scale (1 without SSM)
         self.clear_since: float | None = None  # since when SSM allows the arm it holds still to move (restart_held)
+        self.faults: list[str] = []  # the watchdog's, this control step
+        self.held = dict.fromkeys(HOLDS, 0.0)  # the seconds protective stops held the arm, by cause (hold_cause)
         node.subscribe("arm_planner", "main", "trajectory", "cease/arm_trajectory/v1", self.on_trajectory, QoS.COMMAND)
         node.subscribe("*", "*", "protective_stop", "cease/protective_stop/v1", self.on_stop, QoS.COMMAND)
         self.watchdog = None if watched is None else self._watch(params.watchdog, watched)
@@ -164,7 +167,7 @@ class ArmDriver:
 
     def check_watchdog(self, now: float) -> None:
         """Stop on any fault, release once all is well for ``resume_after``; each published with its reason."""
-        faults = self.watchdog.faults(now)
+        faults = self.faults = self.watchdog.faults(now)
         held = "watchdog" in self.stopped_by
         if faults:
             self.watchdog.may_resume(now, faults)
@@ -215,6 +218,8 @@ class ArmDriver:
             self.check_watchdog(t)
         self.check_backend()
         dt = 1.0 / self.p.control_hz
+        if self.stopped_by:
+            self.held[hold_cause(self.stopped_by, self.faults)] += dt
         if self.p.ssm is not None and self.backend.reading() is not None:
             self.k = self.speed_scale(dt)
             self.backend.set_speed_scale(self.k)
@@ -243,6 +248,7 @@ class ArmDriver:
             "speed_scale": round(self.k, 4),
             "refused_id": self.refused[0],
             "refused_reason": self.refused[1][:400],
+            **{f"held_{cause}_s": round(s, 3) for cause, s in self.held.items()},
             **(self.ssm.fields() if self.ssm is not None else {}),
         }
         self.node.publish("arm_status", "cease/arm_status/v1", body, QoS.COMMAND)

@@ -9,7 +9,10 @@ deliberate, not a flicker).
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
+
+HOLDS = ("arm", "inputs", "cpe", "resume", "request")  # what holds the arm (hold_cause), first first
 
 
 @dataclass(frozen=True)
@@ -112,3 +115,17 @@ class Watchdog:
         if self.clear_since is None:
             self.clear_since = now
         return now - self.clear_since >= self.p.resume_after
+
+
+def hold_cause(stopped_by: Collection[str], faults: list[str]) -> str:
+    """What holds the arm this step (one of :data:`HOLDS`): the backend's own fault (``arm``), a watched input stale
+    or a required service gone (``inputs``; the start's wait for the loop's data too), the CPE gate (``cpe``), the
+    watchdog's ``resume_after`` wait with no fault left (``resume``), or a stop another service asked for
+    (``request``). ``faults``: :meth:`Watchdog.faults` now."""
+    if "arm" in stopped_by:
+        return "arm"
+    if "watchdog" in stopped_by:
+        if any(not f.startswith("CPE ") for f in faults):
+            return "inputs"
+        return "cpe" if faults else "resume"
+    return "request"

@@ -14,7 +14,8 @@
   scene with no people (the reference run), for the same duration.
 - **The driver's time by mode** (``mode_s``, from its ``arm_status``): ``follow`` (a trajectory), ``braking``,
   ``held`` (a protective stop holds it: ``held_s``) and ``waiting`` (holding with no stop: for the planner's next
-  trajectory).
+  trajectory); ``held_by_s``: the held time by cause (``arm_status``' ``held_<cause>_s``: the backend's fault, stale
+  inputs or a service gone, the CPE gate, the resume wait, another service's stop; ``watchdog.hold_cause``).
 - **What SSM took**: the arm driver's own account (``arm_status``' ``ssm_lost_<kind>_s``): Σ (1 − speed scale) dt
   while the arm followed a trajectory, by what limited the scale (a part, a limb, a part's depth points, an
   unmonitored point), and the standard deviations' share of it (``sigma``).
@@ -52,6 +53,7 @@ class ProgressMetric:
     t: list[float] = field(default_factory=list)
     status: list[tuple[float, str]] = field(default_factory=list)  # (time, mode: follow, braking, held, waiting)
     ssm_lost: dict[str, float] = field(default_factory=dict)  # the driver's latest ssm_lost_<kind>_s (kind → s)
+    held_by: dict[str, float] = field(default_factory=dict)  # the driver's latest held_<cause>_s (cause → s)
 
     def __post_init__(self) -> None:
         n = self.node
@@ -71,8 +73,9 @@ class ProgressMetric:
         b = msg.body
         mode = "held" if b["stopped_by"] else {"holding": "waiting"}.get(b["mode"], b["mode"])
         self.status.append((msg.stamp_ns * 1e-9, mode))
-        lost = {k[len("ssm_lost_") : -2]: v for k, v in msg.body.items() if k.startswith("ssm_lost_")}
+        lost = {k[len("ssm_lost_") : -2]: v for k, v in b.items() if k.startswith("ssm_lost_")}
         self.ssm_lost = lost or self.ssm_lost
+        self.held_by = {k[len("held_") : -2]: v for k, v in b.items() if k.startswith("held_")} or self.held_by
 
     def mode_s(self) -> dict[str, float]:
         """Seconds in each mode, each status until the next (the driver publishes at 10 Hz and on every change)."""
@@ -92,12 +95,13 @@ class ProgressMetric:
             "held_s": self.mode_s().get("held", 0.0),
             "mode_s": self.mode_s(),
             **({"ssm_lost_s": self.ssm_lost} if self.ssm_lost else {}),
+            **({"held_by_s": self.held_by} if self.held_by else {}),
         }
 
 
 def pooled_seconds(runs: list[dict[str, Any]], key: str) -> dict[str, float] | None:
-    """The mean per run of the seconds by name in each run's ``key`` (``ssm_lost_s``, ``mode_s``; a name a run lacks
-    counts 0); ``None`` unless every run has it (SSM off, or runs made before it was measured)."""
+    """The mean per run of the seconds by name in each run's ``key`` (``ssm_lost_s``, ``mode_s``, ``held_by_s``; a
+    name a run lacks counts 0); ``None`` unless every run has it (SSM off, or runs made before it was measured)."""
     if not runs or any(key not in r for r in runs):
         return None
     names = dict.fromkeys(name for r in runs for name in r[key])

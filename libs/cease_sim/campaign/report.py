@@ -92,6 +92,7 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "track_calibration": pooled_track_calibration(runs),
         "ssm_lost_s_per_scene": pooled_seconds(runs, "ssm_lost_s"),
         "mode_s_per_scene": pooled_seconds(runs, "mode_s"),
+        "held_by_s_per_scene": pooled_seconds(runs, "held_by_s"),
     }
 
 
@@ -210,6 +211,8 @@ def text_table(report: dict[str, Any]) -> str:
             lines.append(track_calibration_text(name, p["track_calibration"]))
         if p.get("mode_s_per_scene"):
             lines.append(seconds_text(name, "the arm driver's time by mode", p["mode_s_per_scene"]))
+        if p.get("held_by_s_per_scene"):
+            lines.append(seconds_text(name, "protective stops held the arm, by cause", p["held_by_s_per_scene"]))
         if lost := p.get("ssm_lost_s_per_scene"):
             what = "SSM took while following, by what limited it"
             lines.append(seconds_text(name, what, lost, skip="sigma") + f"; of it σ {lost['sigma']:.2f}")
