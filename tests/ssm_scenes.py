@@ -14,6 +14,7 @@ ARM = load_jaka_zu7()
 LIMITS = JointLimits(np.full(6, 1.57), np.full(6, 4.0))
 START = np.array([-0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
 GOAL = np.array([0.8, 1.3, -1.6, 0.3, -1.57, 0.0])
+BLOB = np.stack(np.meshgrid([-0.02, 0, 0.02], [-0.02, 0, 0.02], [0, 0.02]), axis=-1).reshape(-1, 3)  # 2 cm voxels
 ABOVE = ARM.tcp_positions(0.5 * (START + GOAL))[0] + [0.0, 0.0, 0.9]  # 0.75–0.81 m above the nearest link
 
 
@@ -21,9 +22,11 @@ def sces_message(x: np.ndarray, v: np.ndarray | None = None, sigma: float = 0.01
     """An SCE message of parts at ``x`` ``(N, 3)`` moving at ``v`` (still), position deviation ``sigma`` (m), speed
     deviation 1 cm/s, radius 5 cm; ``ids`` (all 0)."""
     n = len(x)
+    ids = [0] * n if ids is None else ids
+    assert len(ids) == n, f"{len(ids)} ids for {n} parts"
     cov = np.tile(1e-4 * np.eye(3), (n, 4, 1, 1))
     cov[:, 0] = sigma**2 * np.eye(3)
-    body = {"ids": np.array(ids or [0] * n, np.int32), **{k: np.zeros((n, 3)) for k in "ow"}, "x": np.asarray(x)}
+    body = {"ids": np.array(ids, np.int32), **{k: np.zeros((n, 3)) for k in "ow"}, "x": np.asarray(x)}
     body |= {"v": np.zeros((n, 3)) if v is None else np.asarray(v), "cov": cov, "u": np.ones(n)}
     return body | {"radius": np.full(n, 0.05), "cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
 

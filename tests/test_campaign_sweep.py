@@ -103,3 +103,5 @@ def test_a_watchdog_override_reaches_the_arm_driver():
     assert (watchdog.cpe_threshold, watchdog.resume_after, watchdog.cpe_grace) == (1.0, 0.25, 0.15)
     with pytest.raises(ValueError, match="unknown parameter 'watchdog.enabled'"):
         cell_overrides({"watchdog.enabled": 0.0})  # the cell's watchdog field says that
+    with pytest.raises(ValueError, match="unknown parameter 'guard'"):
+        cell_overrides({"guard": 1.0})  # a table, set by its fields

@@ -80,9 +80,9 @@ def test_experiment_command_writes_json_plots_and_recording(tmp_path):
         "/world/rigs/right/safe_region",
         "/cpe",
         "/arm/speed_scale",
-        "/arm/ssm_limit",
     ):
         assert entity in schema, entity
+    assert "/arm/ssm_limit" not in schema  # SSM is off in the coverage runs: no limit to report
 
 
 def test_bad_policy_name_is_a_clear_error():

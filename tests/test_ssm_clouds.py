@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import ssm_reference
 from arm_helpers import sim_driver
-from ssm_scenes import ABOVE, ARM, LIMITS, START, sces_message, sweep
+from ssm_scenes import ABOVE, ARM, BLOB, LIMITS, START, sces_message, sweep
 
 from cease_model.depth_processing import isolated_points
 from cease_model.ssm import SsmParams, point_owners, with_cloud_points
@@ -46,9 +46,6 @@ def test_a_parts_points_move_with_it_and_an_unmonitored_point_grows_by_v_h():
     np.testing.assert_allclose(later[0][0][1:, 0], [[0.3, 0.0, 0.0]])
     np.testing.assert_allclose(later[1][1], [0.32])
     np.testing.assert_array_equal(cloud.at(0.0)[0][0], seg2)  # taking it later changes nothing decided
-
-
-BLOB = np.stack(np.meshgrid([-0.02, 0, 0.02], [-0.02, 0, 0.02], [0, 0.02]), axis=-1).reshape(-1, 3)  # 2 cm voxels
 
 
 def test_isolated_points_are_noise():

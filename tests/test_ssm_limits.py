@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from ssm_scenes import ABOVE, sces_message, sweep
+from ssm_scenes import ABOVE, BLOB, sces_message, sweep
 
 from cease_model.parts import DEFAULT_PARTS, label_part, part_label, part_names
 from cease_model.ssm import SsmParams, limb_envelopes, with_cloud_points
@@ -23,6 +23,8 @@ def test_part_names_count_people_from_one_and_labels_invert():
     person, part = label_part(np.arange(1, 11))
     np.testing.assert_array_equal(part_label(person, part), np.arange(1, 11))
     assert tuple(label_part(8)) == (1, 2)  # person 2's RH
+    with pytest.raises(ValueError, match="part id: must be ≥ 1"):
+        label_part(np.array([3, 0]))  # 0 is the background, no part
 
 
 def test_the_limit_is_the_row_with_the_smallest_scale_and_its_sigma_share():
@@ -58,7 +60,8 @@ def _status(p: SsmParams, sigma: float = 0.01, cloud: np.ndarray | None = None, 
     """The driver's last ``arm_status`` after the sweep under a right hand (id 3) coming down at 1.5 m/s from
     0.75 m above the path (or a cloud), with ``limits``: the ``ssm_limit`` it reported meanwhile and the smallest
     ``ssm_gap_m``."""
-    sces = sces_message(ABOVE[None][: int(tracked)], np.array([[0.0, 0.0, -1.5]])[: int(tracked)], sigma, [3])
+    n = int(tracked)
+    sces = sces_message(ABOVE[None][:n], np.array([[0.0, 0.0, -1.5]])[:n], sigma, [3][:n])
     statuses = sweep(ArmDriverParams(ssm=p, names=NAMES), sces, cloud)[2]
     assert len(statuses) >= 20  # 10 Hz, and at every change of mode
     gaps = [s["ssm_gap_m"] for s in statuses if "ssm_gap_m" in s]
@@ -81,8 +84,7 @@ def test_the_sigma_share_grows_with_the_tracks_uncertainty():
 
 
 def test_an_untracked_object_in_the_cloud_is_an_unmonitored_point():
-    blob = np.stack(np.meshgrid(*[[-0.02, 0.0, 0.02]] * 3), axis=-1).reshape(-1, 3)
-    status = _status(replace(P, clouds=True), cloud=ABOVE + blob, tracked=False)
+    status = _status(replace(P, clouds=True), cloud=ABOVE + BLOB, tracked=False)
     assert status["limits"] == {"unmonitored point"}
     assert status["ssm_lost_unmonitored_s"] > 0.2 and status["ssm_lost_part_s"] == 0.0
     assert status["ssm_lost_sigma_s"] == 0.0  # a point has no deviation
@@ -90,9 +92,8 @@ def test_an_untracked_object_in_the_cloud_is_an_unmonitored_point():
 
 @pytest.mark.parametrize("tracked", [True, False])
 def test_the_standard_form_names_the_track_or_the_point(tracked):
-    blob = np.stack(np.meshgrid(*[[-0.02, 0.0, 0.02]] * 3), axis=-1).reshape(-1, 3)
     p = SsmParams(clouds=True)  # one v_h for all: the arm slows for anything within its protective separation
-    status = _status(p, cloud=None if tracked else ABOVE + blob, tracked=tracked)
+    status = _status(p, cloud=None if tracked else ABOVE + BLOB, tracked=tracked)
     assert status["limits"] == {"person 1 RH" if tracked else "unmonitored point"}
     assert status["ssm_lost_sigma_s"] == 0.0
     assert status[f"ssm_lost_{'part' if tracked else 'unmonitored'}_s"] > 0.0

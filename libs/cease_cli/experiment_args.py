@@ -21,15 +21,14 @@ def param_grid(specs: list[str], campaign: bool = False) -> list[dict[str, float
     import itertools
 
     from cease_model.coos import CoosParams
-    from cease_sim.campaign.runner import cell_overrides
-    from cease_sim.cell import Cell
+    from cease_sim.campaign.runner import cell_overrides, scalar_cell_fields
 
     axes = []
     for spec in specs:
         name, _, values = spec.partition("=")
         if campaign and "." in name:
             cell_overrides({name: 1.0})  # raises for an unknown field
-        elif name not in Cell.__dataclass_fields__ and name not in CoosParams.__dataclass_fields__:
+        elif name not in scalar_cell_fields() and name not in CoosParams.__dataclass_fields__:
             raise ValueError(f"--param: unknown parameter {name!r}")
         try:
             axes.append([(name, float(v)) for v in values.split(",")])

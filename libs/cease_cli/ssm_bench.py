@@ -67,8 +67,9 @@ def owners_only(point_owners: Any, points: np.ndarray, seg: np.ndarray, grown: n
 
 
 def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
-    """The arm driver's step: the cloud's envelopes now (the points captured ``age`` before 0), the directed scale
-    and what limits it (``SsmMonitor.scale``)."""
+    """The arm driver's step as ``SsmMonitor.scale`` takes it in the directed form: the cloud's envelopes now (the
+    points captured ``age`` before 0), the directed scale and what limits it (the limit's kind, a table lookup, left
+    out)."""
     from cease_model.ssm_directed import directed_inputs, directed_limit
 
     return directed_limit(*directed_inputs(*cloud.at(0.0), caps, ahead, DT, t_s, p), t_s, p).scale

@@ -45,8 +45,13 @@ def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
 
 
 def label_part(label: np.ndarray | int, n_parts: int = len(PARTS)) -> tuple[np.ndarray, np.ndarray]:
-    """The person and part indices of part ids ``label`` (:func:`part_label`'s inverse; ids ≥ 1)."""
-    return np.divmod(np.asarray(label) - 1, n_parts)
+    """The person and part indices of part ids ``label`` (:func:`part_label`'s inverse; ids ≥ 1, else
+    ``ValueError``), as arrays of ``label``'s shape."""
+    label = np.asarray(label)
+    if label.size and label.min() < 1:
+        raise ValueError(f"part id: must be ≥ 1 (0 is no part), got {label.min()}")
+    person, part = np.divmod(label - 1, n_parts)
+    return np.asarray(person), np.asarray(part)
 
 
 def part_names(parts: tuple[Part, ...], people: int) -> dict[int, str]:

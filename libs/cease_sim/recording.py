@@ -122,8 +122,8 @@ class Recorder:
         """The speed scale, and what limits SSM's whenever that changes (a text log: "why is the arm slow")."""
         self._time(msg)
         self.rec.log("arm/speed_scale", rr.Scalars(msg.body["speed_scale"]))
-        limit = msg.body.get("ssm_limit", "")
-        if limit != self.ssm_limit:
+        limit = msg.body.get("ssm_limit")  # absent with SSM off: nothing to report
+        if limit is not None and limit != self.ssm_limit:
             gap = msg.body.get("ssm_gap_m")
             text = f"SSM limited by {limit}, {gap:.3f} m away" if limit else "SSM: nothing limits the arm"
             self.rec.log("arm/ssm_limit", rr.TextLog(text))

@@ -75,7 +75,7 @@ class ArmDriver:
         if (p := params.ssm) is not None:
             clouds = CloudPoints(arm, params.boxes, params.paddings) if p.clouds else None
             intrusion = params.paddings[1] if p.cloud_intrusion else 0.0  # C of a point: the self filter's padding
-            self.ssm = SsmMonitor(p, arm, params.limbs, params.extents, params.names, clouds, intrusion)
+            self.ssm = SsmMonitor(p, params.limbs, params.extents, params.names, clouds, intrusion)
             node.subscribe("tracker", "main", "sces", "cease/sces/v1", lambda m: self.ssm.keep_sces(m.body))
             if p.clouds:
                 node.subscribe("perception", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", self.on_cloud)
@@ -197,7 +197,7 @@ class ArmDriver:
         curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
         t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
         target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
-        if self.mode == "follow":
+        if self.mode == "follow" and path_speed.max() > 0.0:  # at rest on its path nothing is lost
             self.ssm.account(dt)
         target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
         spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from cease_model.arm import ArmModel
 from cease_model.ssm import (
     CloudEnvelopes,
     SsmParams,
@@ -31,9 +30,10 @@ NO_LIMIT = SsmLimit(1.0, 1.0, -1, float("inf"))
 
 @dataclass
 class SsmLedger:
-    """The arm's time SSM took while the arm followed a trajectory: Σ (1 − scale) dt by the kind of envelope that
-    limited it (:data:`~cease_model.ssm_directed.LIMITS`), and the part of it the standard deviations took,
-    Σ (bare − scale) dt (:class:`~cease_model.ssm_directed.SsmLimit`)."""
+    """The arm's time SSM took while the arm followed a moving trajectory: Σ (1 − scale) dt with eq. 1's scale at
+    each step (before the restart delay and the rise rate, which take more), by the kind of envelope that limited it
+    (:data:`~cease_model.ssm_directed.LIMITS`), and the part of it the standard deviations took, Σ (bare − scale) dt
+    (:class:`~cease_model.ssm_directed.SsmLimit`)."""
 
     lost: dict[str, float] = field(default_factory=lambda: dict.fromkeys(LIMITS, 0.0))
     sigma: float = 0.0
@@ -53,7 +53,6 @@ class SsmMonitor:
     def __init__(
         self,
         p: SsmParams,
-        arm: ArmModel,
         links: tuple[tuple[int, int], ...],
         extents: dict[int, tuple[float, float, float]],
         names: dict[int, str],
@@ -63,7 +62,7 @@ class SsmMonitor:
         """``links``, ``extents``: the limbs and part extents SSM keeps (:func:`~cease_model.ssm.limb_envelopes`);
         ``names``: each part id's name for the reason it reports; ``clouds``: the depth points, if SSM keeps them;
         ``intrusion``: their spheres' radius (:func:`~cease_model.ssm.with_cloud_points`)."""
-        self.p, self.arm, self.links, self.extents, self.names = p, arm, links, extents, names
+        self.p, self.links, self.extents, self.names = p, links, extents, names
         self.clouds, self.intrusion = clouds, intrusion
         self.sces: tuple[np.ndarray, ...] = (np.zeros(0, int), *[np.zeros((0, 3))] * 2, *[np.zeros(0)] * 3)
         self.kept = 0  # SCE messages kept (the envelopes are decided once per SCE or cloud)

@@ -12,8 +12,9 @@
   (``rest_s − reference rest_s``, at least 0); ``held_s``: the time a protective stop holds it (the watchdog).
 - **Productivity**: task segments completed (the planner's segment counter) over those completed in the same
   scene with no people (the reference run), for the same duration.
-- **The driver's time by mode** (``mode_s``, from its ``arm_status``): ``follow`` (a trajectory), ``braking``,
-  ``held`` (a protective stop holds it: ``held_s``) and ``waiting`` (holding with no stop: for the planner's next
+- **The driver's time by mode** (``mode_s``, from its ``arm_status``): ``follow`` (a trajectory, its rests and its
+  end included), ``held`` (a protective stop holds it, braking included: ``held_s``), ``braking`` (still braking
+  after the stop released it) and ``waiting`` (holding with no stop: for the planner's next
   trajectory); ``held_by_s``: the held time by cause (``arm_status``' ``held_<cause>_s``: the backend's fault, stale
   inputs or a service gone, the CPE gate, the resume wait, another service's stop; ``watchdog.hold_cause``).
 - **What SSM took**: the arm driver's own account (``arm_status``' ``ssm_lost_<kind>_s``): Σ (1 − speed scale) dt

@@ -29,6 +29,13 @@ class Job:
     params: tuple[tuple[str, float], ...] = ()
 
 
+def scalar_cell_fields() -> set[str]:
+    """The ``Cell`` fields a ``--param`` may set: those of a number or a flag (the others take tables)."""
+    from ..cell import Cell
+
+    return {k for k, f in Cell.__dataclass_fields__.items() if isinstance(f.default, (bool, int, float))}
+
+
 def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     """``Cell`` keyword arguments for a sweep setting: ``coos_params`` from ``DEFAULT_COOS`` with its CoosParams
     fields (and its potentials' ``potentials.<field>``) replaced, ``ssm`` from the campaign's
@@ -54,7 +61,7 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
         "watchdog.": set(WatchdogParams.__dataclass_fields__) - {"enabled", "ages"},
     }
     group = {p: {k[len(p) :]: v for k, v in params.items() if k.startswith(p)} for p in known}
-    coos, cell = CoosParams.__dataclass_fields__, Cell.__dataclass_fields__
+    coos, cell = CoosParams.__dataclass_fields__, scalar_cell_fields()
     unknown = [k for k in params if "." not in k and k not in coos and k not in cell]
     unknown += [k for k in params if "." in k and not any(k.startswith(p) for p in known)]
     unknown += [p + k for p, g in group.items() for k in g if k not in known[p]]
