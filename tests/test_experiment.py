@@ -93,3 +93,12 @@ def test_bad_policy_name_is_a_clear_error():
         timeout=60,
     )
     assert out.returncode == 2 and "--policies: unknown nbv" in out.stderr
+
+
+def test_a_recording_with_ssm_logs_what_limits_the_arm(tmp_path):
+    from cease_cell.description import CAMPAIGN_SSM
+
+    cell = Cell(load_scenario("handover"), planner=True, ssm=CAMPAIGN_SSM, out=tmp_path)
+    run_coverage(cell, 1.0, record=tmp_path / "ssm.rrd")
+    schema = str(rr.chunk.RrdReader(str(tmp_path / "ssm.rrd")).store().schema())
+    assert "/arm/ssm_limit" in schema and "/arm/speed_scale" in schema
