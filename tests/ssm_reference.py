@@ -1,6 +1,6 @@
-"""The arm driver's SSM step with the cloud points as it was before ``ssm.directed_step`` (issue 15): every point an
-envelope of the one list, ``point_owners`` in numpy. ``test_ssm_clouds.py`` checks the shipped step gives the same
-scale to the last bit; ``cease bench ssm`` times both in a source tree."""
+"""The arm driver's SSM step with the cloud points as it was before ``ssm_directed.directed_inputs`` (issue 15):
+every point an envelope of the one list, ``point_owners`` in numpy. ``test_ssm_clouds.py`` checks the shipped step
+gives the same scale to the last bit; ``cease bench ssm`` times both in a source tree."""
 
 from __future__ import annotations
 

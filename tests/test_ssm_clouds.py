@@ -128,11 +128,11 @@ def test_clouds_are_forgotten_when_old_and_their_age_is_bounded():
 
 
 def test_the_directed_step_is_the_step_with_every_point_an_envelope():
-    """``with_cloud_points(…).at`` + ``directed_step`` (the unmonitored points apart, their own motion not computed) and
-    the compiled ``point_owners`` give, to the last bit, the scale and owners of the step before them
+    """``with_cloud_points(…).at`` + the driver's directed scale (the unmonitored points apart, their own motion not
+    computed) and the compiled ``point_owners`` give, to the last bit, the scale and owners of the step before them
     (``ssm_reference``: every point one more envelope) — random scenes: the arm anywhere, its joints at up to
     3 rad/s; parts and cloud points within 2 m, at up to 2 m/s."""
-    from cease_model.ssm_directed import directed_step
+    from cease_model.ssm_directed import directed_inputs, directed_limit
 
     rng, dt, seen = np.random.default_rng(7), 0.01, set()
     for _ in range(400):
@@ -147,7 +147,7 @@ def test_the_directed_step_is_the_step_with_every_point_an_envelope():
         owner = point_owners(points, seg, envelopes[2] + 0.1)
         np.testing.assert_array_equal(owner, ssm_reference.point_owners(points, seg, envelopes[2] + 0.1))
         cloud = with_cloud_points(envelopes, points, -age, owner, P.v_unknown).at(0.0)  # captured age before 0
-        scale = directed_step(*cloud, caps, ahead, dt, t_s, P)
+        scale = directed_limit(*directed_inputs(*cloud, caps, ahead, dt, t_s, P), t_s, P).scale
         assert scale == ssm_reference.step(envelopes, points, age, owner, caps, ahead, dt, t_s, P)
         seen.add("stop" if scale == 0 else "slow" if scale < 1 else "free")
     assert seen == {"stop", "slow", "free"}
@@ -182,7 +182,7 @@ def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance
     """A still part's point 6 cm from a link that slides along its own axis (no approach): beyond the self filter's
     5 cm padding the directed form lets the link slide on; with ``C`` = the padding for the points, the hand that
     may reach unseen into the padding stops it. An unmonitored point's sphere starts at the padding too."""
-    from cease_model.ssm_directed import directed_step
+    from cease_model.ssm_directed import directed_inputs, directed_limit
 
     campaign = replace(P, c=0.0, z=0.02, a_h=2.0, k_sigma=1.0)
     link = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.05]])
@@ -192,7 +192,8 @@ def test_a_point_beside_a_sliding_link_stops_it_only_with_the_intrusion_distance
     point = np.array([[0.5, 0.11, 0.0]])  # 6 cm off the link's surface, inside the track's grown envelope
     for intrusion, expected in ((0.0, 1.0), (0.05, 0.0)):
         cloud = with_cloud_points(still, point, np.zeros(1), np.array([0]), 1.6, intrusion)
-        assert directed_step(*cloud.at(0.0), link, sliding, 0.01, 0.05, campaign) == expected
+        inputs = directed_inputs(*cloud.at(0.0), link, sliding, 0.01, 0.05, campaign)
+        assert directed_limit(*inputs, 0.05, campaign).scale == expected
     loose = with_cloud_points(still, point, np.zeros(1), np.array([-1]), 1.6, 0.05).at(0.1)
     np.testing.assert_allclose(loose[1][1], [0.05 + 0.16])
 

@@ -77,9 +77,9 @@ def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any)
 
 def scale_only(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
     """The same step's scale without what limits it."""
-    from cease_model.ssm_directed import directed_step
+    from cease_model.ssm_directed import directed_inputs, directed_scale
 
-    return directed_step(*cloud.at(0.0), caps, ahead, DT, t_s, p)
+    return directed_scale(*directed_inputs(*cloud.at(0.0), caps, ahead, DT, t_s, p), t_s, p)
 
 
 def run_ssm(args: argparse.Namespace) -> int:

@@ -148,7 +148,7 @@ class CloudEnvelopes:
     def at(self, now: float) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, np.ndarray]]:
         """The envelopes with the owned points moved on at their part's speed for their age, and the unmonitored
         spheres (centres, radii ``intrusion + v_h · age``: how far an object at ``v_h`` may have come since): the
-        arguments of :func:`~.ssm_directed.directed_step`."""
+        arguments of :func:`~.ssm_directed.directed_inputs`."""
         seg, *rest = self.envelopes
         seg = seg.copy()
         seg[len(seg) - len(self.owned) :] = (self.owned + self.velocity * (now - self.owned_captured)[:, None])[:, None]
@@ -166,7 +166,7 @@ def with_cloud_points(
     """The envelopes ``(seg, vel, radius, sigma_x, sigma_v)`` of :func:`limb_envelopes` with the cloud points of a
     part (``owner`` ≥ 0, from :func:`point_owners`) appended as envelopes of their own — moving at the part's
     velocity, the part's speed deviation, no position deviation (measured) —, and the others apart, unmonitored, to
-    be kept from at ``v_h`` (:func:`~.ssm_directed.directed_step`); ``captured`` (s) when each point was measured.
+    be kept from at ``v_h`` (:func:`~.ssm_directed.directed_inputs`); ``captured`` (s) when each point was measured.
 
     ``intrusion``: each point a sphere of this radius — ISO/TS 15066's intrusion distance ``C`` of a sensor blind
     near the arm: the self filter keeps no point within its padding of a link, so a hand resting on one shows only

@@ -100,20 +100,6 @@ def directed_inputs(
     )
 
 
-def directed_step(
-    envelopes: tuple[np.ndarray, ...],
-    unmonitored: tuple[np.ndarray, np.ndarray],
-    caps: np.ndarray,
-    caps_next: np.ndarray,
-    dt: float,
-    t_s: float,
-    p: SsmParams,
-) -> float:
-    """The directed form's speed scale (:func:`directed_scale`) over the envelopes and unmonitored spheres of
-    :meth:`~.ssm.CloudEnvelopes.at` (:func:`directed_inputs`)."""
-    return directed_scale(*directed_inputs(envelopes, unmonitored, caps, caps_next, dt, t_s, p), t_s, p)
-
-
 @dataclass(frozen=True)
 class SsmLimit:
     """What holds the directed form's scale below 1 at one step: ``scale`` (:func:`directed_scale`), ``bare`` (the

@@ -18,8 +18,8 @@
   trajectory); ``held_by_s``: the held time by cause (``arm_status``' ``held_<cause>_s``: the backend's fault, stale
   inputs or a service gone, the CPE gate, the resume wait, another service's stop; ``watchdog.hold_cause``).
 - **What SSM took**: the arm driver's own account (``arm_status``' ``ssm_lost_<kind>_s``): Σ (1 − speed scale) dt
-  while the arm followed a trajectory, by what limited the scale (a part, a limb, a part's depth points, an
-  unmonitored point), and the standard deviations' share of it (``sigma``).
+  while the arm followed a moving path (eq. 1's scale), by what limited the scale (a part, a limb, a part's depth
+  points, an unmonitored point), and the standard deviations' share of it (``sigma``).
 - **Visible coverage**: paper Table I's measure (``CoverageMetric``), Avg over the people's five parts.
 - **CPE over time** and its **calibration**: for each tracker message at ``t``, the predicted CPE of the arm's
   plan over the horizon (the driver's ``arm_plan``, 1 s) against whether the clearance fell below 5 cm
@@ -74,9 +74,8 @@ class ProgressMetric:
         b = msg.body
         mode = "held" if b["stopped_by"] else {"holding": "waiting"}.get(b["mode"], b["mode"])
         self.status.append((msg.stamp_ns * 1e-9, mode))
-        lost = {k[len("ssm_lost_") : -2]: v for k, v in b.items() if k.startswith("ssm_lost_")}
-        self.ssm_lost = lost or self.ssm_lost
-        self.held_by = {k[len("held_") : -2]: v for k, v in b.items() if k.startswith("held_")} or self.held_by
+        self.ssm_lost = seconds_by(b, "ssm_lost_") or self.ssm_lost
+        self.held_by = seconds_by(b, "held_") or self.held_by
 
     def mode_s(self) -> dict[str, float]:
         """Seconds in each mode, each status until the next (the driver publishes at 10 Hz and on every change)."""
@@ -93,11 +92,16 @@ class ProgressMetric:
         return {
             "segments": self.segment,
             "rest_s": round(self.resting * self.dt, 3),
-            "held_s": self.mode_s().get("held", 0.0),
-            "mode_s": self.mode_s(),
+            "held_s": (modes := self.mode_s()).get("held", 0.0),
+            "mode_s": modes,
             **({"ssm_lost_s": self.ssm_lost} if self.ssm_lost else {}),
             **({"held_by_s": self.held_by} if self.held_by else {}),
         }
+
+
+def seconds_by(body: dict[str, Any], prefix: str) -> dict[str, float]:
+    """``arm_status``' ``<prefix><name>_s`` fields by name (``ssm_lost_``, ``held_``)."""
+    return {k[len(prefix) : -2]: v for k, v in body.items() if k.startswith(prefix) and k.endswith("_s")}
 
 
 def pooled_seconds(runs: list[dict[str, Any]], key: str) -> dict[str, float] | None:
