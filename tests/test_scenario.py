@@ -1,8 +1,10 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from cease_runtime.resources import scenario_path
-from cease_sim.scenario import load_scenario
+from cease_sim.scenario import load_scenario, part_centres
 
 
 def _write(tmp_path, text):
@@ -28,6 +30,29 @@ def test_exp2_sways_sideways_and_exp1_does_not():
     body2 = [load_scenario("exp2").shapes(t)[0][0, 1] for t in (0.0, 2.0, 4.0)]
     assert np.ptp(body1) == 0.0
     assert np.ptp(body2) > 0.4
+
+
+def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean():
+    sc = load_scenario("exp2")
+    s = sc.people[0].height / 1.75
+    for t in (0.0, 1.3, 2.7):
+        caps, labels = sc.shapes(t)
+        assert labels.tolist() == [1, 1, 1, 1, 2, 2, 3, 4, 4, 5] and not caps.flags.writeable
+        hip, upper, fore = caps[0, :3], caps[[4, 7]], caps[[5, 8]]
+        assert np.array_equal(caps[2, 3:6], hip) and np.array_equal(caps[3, 3:6], hip)
+        assert np.isclose(np.linalg.norm(caps[0, 3:6] - hip), 0.5 * s)
+        assert np.array_equal(upper[:, 3:6], fore[:, :3])  # the elbows
+        assert np.allclose(np.linalg.norm(upper[:, 3:6] - upper[:, :3], axis=1), 0.30 * s)
+        assert np.allclose(np.linalg.norm(fore[:, 3:6] - fore[:, :3], axis=1), 0.26 * s)
+        hands = caps[[6, 9]]
+        assert np.array_equal(hands[:, :3], hands[:, 3:6])
+        assert np.allclose(np.linalg.norm(hands[:, :3] - fore[:, 3:6], axis=1), 0.06 * s)
+        assert np.allclose(caps[:, 6], s * np.array([0.16, 0.11, 0.08, 0.08, 0.05, 0.045, 0.05, 0.05, 0.045, 0.05]))
+        centres = part_centres(sc, t, 7)  # two ids past the person's: no capsules, no centre
+        for k in range(5):
+            assert np.array_equal(centres[k], caps[labels == k + 1, :6].reshape(-1, 3).mean(axis=0))
+        assert np.isnan(centres[5:]).all()
+    assert np.isnan(part_centres(replace(sc, people=()), 1.0, 2)).all()
 
 
 @pytest.mark.parametrize(

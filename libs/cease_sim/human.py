@@ -6,8 +6,9 @@ the scenario): ``shoulder`` flexion (0 hanging, 90 pointing forward), ``abductio
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -38,37 +39,39 @@ class Person:
         """Capsules ``(N, 7)`` (spheres have equal ends) in the world and their labels at time ``t``."""
         s = self.height / 1.75
         base = self.position + (self.sway(t) if self.sway is not None else 0.0)
-        rot = self._rotation
-
-        def world(p: np.ndarray) -> np.ndarray:
-            return base + rot @ np.asarray(p, dtype=float)
-
-        hip, neck, head = world([0, 0, 0.95 * s]), world([0, 0, 1.45 * s]), world([0, 0, 1.62 * s])
-        body = part_label(index, 0)
-        caps = [
-            (hip, neck, 0.16 * s, body),
-            (head, head, 0.11 * s, body),
-            (world([0, 0.1 * s, 0.05]), hip, 0.08 * s, body),
-            (world([0, -0.1 * s, 0.05]), hip, 0.08 * s, body),
-        ]
-        for side, sign, arm_part, hand_part in (("right", -1.0, 1, 2), ("left", 1.0, 3, 4)):
+        local = [[0, 0, 0.95 * s], [0, 0, 1.45 * s], [0, 0, 1.62 * s], [0, 0.1 * s, 0.05], [0, -0.1 * s, 0.05]]
+        for side, sign in (("right", -1.0), ("left", 1.0)):
             motions = self.arms.get(side, {})
-            flex = np.deg2rad(float(motions["shoulder"](t))) if "shoulder" in motions else 0.0
-            abd = np.deg2rad(float(motions["abduction"](t))) if "abduction" in motions else 0.0
-            elbow = np.deg2rad(float(motions["elbow"](t))) if "elbow" in motions else 0.0
-            shoulder = np.array([0, sign * 0.2 * s, 1.42 * s])
-            upper = np.array([np.sin(flex) * np.cos(abd), sign * np.sin(abd), -np.cos(flex) * np.cos(abd)])
-            fore = np.array(
-                [np.sin(flex + elbow) * np.cos(abd), sign * np.sin(abd), -np.cos(flex + elbow) * np.cos(abd)]
+            flex, abd, elbow = (
+                math.radians(float(motions[joint](t))) if joint in motions else 0.0
+                for joint in ("shoulder", "abduction", "elbow")
             )
-            elbow_p = shoulder + 0.30 * s * upper
-            wrist = elbow_p + 0.26 * s * fore
-            hand = wrist + 0.06 * s * fore
-            arm_label, hand_label = part_label(index, arm_part), part_label(index, hand_part)
-            caps += [
-                (world(shoulder), world(elbow_p), 0.05 * s, arm_label),
-                (world(elbow_p), world(wrist), 0.045 * s, arm_label),
-                (world(hand), world(hand), 0.05 * s, hand_label),
-            ]
-        arr = np.array([np.concatenate([a, b, [r]]) for a, b, r, _ in caps])
-        return arr, np.array([lab for *_, lab in caps], dtype=np.int64)
+            shoulder = (0.0, sign * 0.2 * s, 1.42 * s)
+            upper = (math.sin(flex) * math.cos(abd), sign * math.sin(abd), -math.cos(flex) * math.cos(abd))
+            fore = (
+                math.sin(flex + elbow) * math.cos(abd),
+                sign * math.sin(abd),
+                -math.cos(flex + elbow) * math.cos(abd),
+            )
+            elbow_p = [a + 0.30 * s * b for a, b in zip(shoulder, upper, strict=True)]
+            wrist = [a + 0.26 * s * b for a, b in zip(elbow_p, fore, strict=True)]
+            local += [shoulder, elbow_p, wrist, [a + 0.06 * s * b for a, b in zip(wrist, fore, strict=True)]]
+        # one stacked product: bit for bit each point's ``rot @ p``
+        world = base + (self._rotation @ np.array(local, dtype=float)[:, :, None])[:, :, 0]
+        caps = np.concatenate([world[_CAP_ENDS[:, 0]], world[_CAP_ENDS[:, 1]], _CAP_RADII[:, None] * s], axis=1)
+        return caps, _cap_labels(index)
+
+
+# The capsules of :meth:`Person.shapes`: end points (indices into its points: hip, neck, head, right and left foot,
+# then per arm — right, left — shoulder, elbow, wrist, hand), radii at height 1.75 m and part indices (of PARTS).
+_CAP_ENDS = np.array([[0, 1], [2, 2], [3, 0], [4, 0], [5, 6], [6, 7], [8, 8], [9, 10], [10, 11], [12, 12]])
+_CAP_RADII = np.array([0.16, 0.11, 0.08, 0.08, 0.05, 0.045, 0.05, 0.05, 0.045, 0.05])
+_CAP_PARTS = np.array([0, 0, 0, 0, 1, 1, 2, 3, 3, 4])
+
+
+@cache
+def _cap_labels(index: int) -> np.ndarray:
+    """Person ``index``'s capsule labels (read-only: shared by every call)."""
+    labels = np.array([part_label(index, int(k)) for k in _CAP_PARTS], dtype=np.int64)
+    labels.flags.writeable = False
+    return labels
