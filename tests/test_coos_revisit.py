@@ -4,6 +4,7 @@ arm's reach in the horizon are revisited the sooner the closer they can get."""
 from dataclasses import replace
 
 import numpy as np
+import pytest
 from test_coos import _hold, _input, _sces
 
 from cease_model.coos import Coos
@@ -118,3 +119,23 @@ def test_where_no_look_lowers_the_risk_the_rest_bias_turns_the_cameras_to_the_re
             else:  # the paper's objective: all plans tie, the first (hold) stays
                 np.testing.assert_allclose(plan.states[r], np.tile(start[r], (len(plan.states[r]), 1)))
     assert Coos(coos.rigs, coos.grids, coos.params, rest=rest).rest is None  # no bias: the paper's objective
+
+
+def test_the_rest_terms_tail_turns_back_a_head_the_horizon_alone_leaves_looking_away(coos, arm):
+    from cease_model.geometry import angle_between, unit
+
+    rest = np.array([0.4, 0.0, 0.2])
+    empty = _sces(np.zeros((0, 3)), np.zeros((0, 3)))
+    start = np.deg2rad([[-150.0, -30.0], [100.0, 30.0]])  # the left head 105° from the rest view (scene 13692's trap)
+    aim = unit(rest - coos.rigs[0].position)
+    ends = {}
+    for tail in (0.0, 1.0):
+        c = Coos(coos.rigs, coos.grids, replace(coos.params, rest_bias=0.25, rest_tail=tail), rest=rest)
+        plan = c.plan(_input(c, arm, empty, start))
+        ends[tail] = float(np.rad2deg(angle_between(c.rigs[0].direction(plan.states[0, -1]), aim)))
+    assert ends[0.0] > 100.0  # the turn's smoothness cost outweighs one horizon of the rest term: it stays
+    assert ends[1.0] < 10.0  # weighed against the time after the horizon too: back at the rest view
+    with pytest.raises(ValueError, match="rest_tail"):
+        replace(coos.params, alpha=1.0, rest_tail=1.0)
+    with pytest.raises(ValueError, match="rest_tail"):
+        replace(coos.params, rest_tail=-1.0)

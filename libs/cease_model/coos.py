@@ -47,6 +47,7 @@ class CoosParams:
     p_detect: float = 1.0  # chance a look finds a part in view (the detector's; 1: the paper's perfect detector)
     revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
     rest_bias: float = 0.0  # per rad: J's preference for looking at the planner's rest point where risk ties (0: off)
+    rest_tail: float = 0.0  # the rest term's final view held beyond the horizon: × Σ_{j>n} αʲ (0: the horizon only)
     potentials: PotentialParams = field(default_factory=PotentialParams)
     servo: ServoLimits = field(default_factory=ServoLimits)
 
@@ -63,6 +64,8 @@ class CoosParams:
         for name in ("gamma", "alpha"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"coos.{name}: must be in (0, 1], got {getattr(self, name)}")
+        if self.rest_tail < 0.0 or (self.rest_tail > 0.0 and self.alpha == 1.0):
+            raise ValueError(f"coos.rest_tail: must be ≥ 0, and 0 with alpha 1, got {self.rest_tail}")
 
     @property
     def dt(self) -> float:
@@ -202,13 +205,19 @@ class Coos:
 
     # -- objective ----------------------------------------------------------------------------------------------
     def rest_term(self, r: int, trajs: np.ndarray) -> np.ndarray:
-        """``−rest_bias Σ_j αʲ θ_j`` per candidate, ``θ_j`` the angle (rad) from its optical axis at step ``j`` to the
-        rest point: with equal risk, the plan looking nearer the view a fixed install would have (0 without one)."""
+        """``−rest_bias (Σ_j αʲ θ_j + rest_tail θ_n Σ_{j>n} αʲ)`` per candidate, ``θ_j`` the angle (rad) from its
+        optical axis at step ``j`` to the rest point: with equal risk, the plan looking nearer the view a fixed install
+        would have (0 without one). The tail, ``α^{n+1} / (1 − α)``, holds the final view on past the horizon, so a turn
+        back whose smoothness cost falls within the horizon is weighed against all the time it saves, not one
+        horizon's (without it a head more than ≈ 1.3 rad from the rest view stays where it is)."""
         if self.rest_axes is None:
             return np.zeros(len(trajs))
         p = self.params
         theta = angle_between(self.rigs[r].direction(trajs[:, 1:]), self.rest_axes[r])
-        return -p.rest_bias * theta @ (p.alpha ** np.arange(1, p.steps + 1))
+        weights = p.alpha ** np.arange(1, p.steps + 1)
+        if p.rest_tail > 0.0:
+            weights[-1] += p.rest_tail * p.alpha ** (p.steps + 1) / (1.0 - p.alpha)
+        return -p.rest_bias * theta @ weights
 
     def smoothness(self, r: int, trajs: np.ndarray) -> np.ndarray:
         """``Σ_j αʲ ln p(s^j | s^{j−1})`` per candidate: ``−θ²/(2σ²)`` with θ the arc between consecutive optical
