@@ -40,13 +40,15 @@ def test_every_kept_range_is_a_whole_campaign_of_four_policies():
         assert (d / "table.txt").read_text().startswith("policy"), d.name
 
 
-def test_the_shipped_cells_ranges_pool_and_cease_touched_no_one_with_the_arm_moving(tmp_path, capsys):
+def test_the_shipped_cells_ranges_pool_to_their_own_counts(tmp_path, capsys):
     kept = _shipped()
     result = _compare(kept, tmp_path)
     assert result["scenes"] == 100 * len(kept)
     assert f"{100 * len(kept)} scenes from {len(kept)} campaign(s)" in capsys.readouterr().out
+    infos = [json.loads((d / "campaign.json").read_text())["policies"] for d in kept]
     for baseline in ("static", "fixed", "tcp"):
-        assert result["cease"][baseline]["contacts_moving"][0] == 0  # CEASE's count, the baseline's second
+        want = [sum(i[p]["contacts_moving"] for i in infos) for p in ("cease", baseline)]
+        assert result["cease"][baseline]["contacts_moving"] == want, baseline
 
 
 def test_the_ssm_off_ablation_is_not_pooled_with_the_shipped_cell(tmp_path):

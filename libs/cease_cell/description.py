@@ -23,8 +23,9 @@ from cease_model.trajectory import ArmTrajectory, JointLimits
 # the method's parameters a cell starts from: DESIGN.md §9 with issue 15's detection probability and revisit time
 # (`cease experiment sweep --campaign-seed 0 --n 5`), then a_max and r_p by the sweep on training campaign scenes
 # 0–19 (`--campaign-seed 0 --n 10`, then 10 …19; README "Tuning"), the rest view's tie-break on scenes 20–99, the
-# revisit time 1.5 → 10 s on scenes 550–649 (README "Parameters" item 8); one source for the tracker and the scheduler
-DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.1, p_detect=0.6, revisit_tau=10.0, rest_bias=0.25)
+# revisit time 1.5 → 10 s on scenes 550–649 (README "Parameters" item 8), the rest term's tail on 1220–1319 (item 15);
+# one source for the tracker and the scheduler
+DEFAULT_COOS = CoosParams(a_max=2.0, r_p=0.1, p_detect=0.6, revisit_tau=10.0, rest_bias=0.25, rest_tail=1.0)
 
 # speed and separation monitoring in the campaign's cell (a sweep's `ssm.off=1`: none), the directed form with C 0
 # and Z_r 2 cm (the tracked position's uncertainty is Z_d), chosen on training campaign scenes 0–19, the clouds on

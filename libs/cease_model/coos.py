@@ -56,16 +56,15 @@ class CoosParams:
             check_positive(f"coos.{name}", getattr(self, name))
         if self.steps < 1 or self.rounds < 1:
             raise ValueError(f"coos.steps/rounds: must be ≥ 1, got {self.steps}, {self.rounds}")
-        if not 0.0 < self.p_detect <= 1.0 or self.revisit_tau < 0.0 or self.rest_bias < 0.0:
+        tail = self.rest_tail > 0.0 and self.alpha == 1.0  # an endless sum
+        if not 0.0 < self.p_detect <= 1.0 or min(self.revisit_tau, self.rest_bias, self.rest_tail) < 0.0 or tail:
             raise ValueError(
-                f"coos.p_detect in (0, 1], revisit_tau and rest_bias ≥ 0: got {self.p_detect}, {self.revisit_tau}, "
-                f"{self.rest_bias}"
+                f"coos.p_detect in (0, 1], revisit_tau, rest_bias, rest_tail ≥ 0 (rest_tail 0 with alpha 1): got "
+                f"{self.p_detect}, {self.revisit_tau}, {self.rest_bias}, {self.rest_tail}"
             )
         for name in ("gamma", "alpha"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"coos.{name}: must be in (0, 1], got {getattr(self, name)}")
-        if self.rest_tail < 0.0 or (self.rest_tail > 0.0 and self.alpha == 1.0):
-            raise ValueError(f"coos.rest_tail: must be ≥ 0, and 0 with alpha 1, got {self.rest_tail}")
 
     @property
     def dt(self) -> float:
@@ -205,18 +204,15 @@ class Coos:
 
     # -- objective ----------------------------------------------------------------------------------------------
     def rest_term(self, r: int, trajs: np.ndarray) -> np.ndarray:
-        """``−rest_bias (Σ_j αʲ θ_j + rest_tail θ_n Σ_{j>n} αʲ)`` per candidate, ``θ_j`` the angle (rad) from its
-        optical axis at step ``j`` to the rest point: with equal risk, the plan looking nearer the view a fixed install
-        would have (0 without one). The tail, ``α^{n+1} / (1 − α)``, holds the final view on past the horizon, so a turn
-        back whose smoothness cost falls within the horizon is weighed against all the time it saves, not one
-        horizon's (without it a head more than ≈ 1.3 rad from the rest view stays where it is)."""
+        """``−rest_bias (Σ_j αʲ θ_j + rest_tail θ_n α^{n+1}/(1 − α))``, ``θ_j`` the angle (rad) from a candidate's
+        optical axis at step ``j`` to the rest point: with equal risk, looking nearer a fixed install's view; the tail
+        holds the final view past the horizon, so a turn back counts all the time it saves (else ≳ 1.3 rad stays)."""
         if self.rest_axes is None:
             return np.zeros(len(trajs))
         p = self.params
         theta = angle_between(self.rigs[r].direction(trajs[:, 1:]), self.rest_axes[r])
         weights = p.alpha ** np.arange(1, p.steps + 1)
-        if p.rest_tail > 0.0:
-            weights[-1] += p.rest_tail * p.alpha ** (p.steps + 1) / (1.0 - p.alpha)
+        weights[-1] += p.rest_tail * p.alpha ** (p.steps + 1) / (1.0 - p.alpha) if p.rest_tail else 0.0
         return -p.rest_bias * theta @ weights
 
     def smoothness(self, r: int, trajs: np.ndarray) -> np.ndarray:
