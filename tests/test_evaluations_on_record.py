@@ -1,6 +1,6 @@
 """The evaluations kept in docs/evaluations (each range's campaign.json, runs.csv and table.txt) still read and pool
-with ``cease experiment compare`` — the README's pooled figures come from them — and the SSM-off ablation is kept
-apart from the shipped cell's ranges."""
+with ``cease experiment compare`` — the README's pooled figures come from them — and ranges that ran different cells
+(the SSM-off ablation, a default changed since) are not pooled."""
 
 import argparse
 import csv
@@ -12,7 +12,6 @@ import pytest
 from cease_cli import campaign as campaign_cli
 
 KEPT = Path(__file__).resolve().parents[1] / "docs" / "evaluations"
-ABLATIONS = ("-ssm-off",)  # ranges run with a --param setting: not the shipped cell
 
 
 def _compare(dirs: list[Path], tmp_path: Path) -> dict:
@@ -24,8 +23,13 @@ def _compare(dirs: list[Path], tmp_path: Path) -> dict:
     return json.loads(out.read_text())
 
 
-def _shipped() -> list[Path]:
-    return sorted(d for d in KEPT.iterdir() if d.is_dir() and not d.name.endswith(ABLATIONS))
+def _by_cell() -> list[list[Path]]:
+    """The kept ranges grouped by the cell they ran (campaign.json's ``cell``: parameters, settings), oldest first."""
+    groups: dict[str, list[Path]] = {}
+    for d in sorted(KEPT.iterdir()):
+        cell = json.loads((d / "campaign.json").read_text())["cell"]
+        groups.setdefault(json.dumps(cell, sort_keys=True), []).append(d)
+    return list(groups.values())
 
 
 def test_every_kept_range_is_a_whole_campaign_of_four_policies():
@@ -40,18 +44,20 @@ def test_every_kept_range_is_a_whole_campaign_of_four_policies():
         assert (d / "table.txt").read_text().startswith("policy"), d.name
 
 
-def test_the_shipped_cells_ranges_pool_to_their_own_counts(tmp_path, capsys):
-    kept = _shipped()
-    result = _compare(kept, tmp_path)
-    assert result["scenes"] == 100 * len(kept)
-    assert f"{100 * len(kept)} scenes from {len(kept)} campaign(s)" in capsys.readouterr().out
-    infos = [json.loads((d / "campaign.json").read_text())["policies"] for d in kept]
-    for baseline in ("static", "fixed", "tcp"):
-        want = [sum(i[p]["contacts_moving"] for i in infos) for p in ("cease", baseline)]
-        assert result["cease"][baseline]["contacts_moving"] == want, baseline
+def test_the_ranges_of_one_cell_pool_to_their_own_counts(tmp_path, capsys):
+    for group in _by_cell():
+        result = _compare(group, tmp_path)
+        assert result["scenes"] == 100 * len(group)
+        assert f"{100 * len(group)} scenes from {len(group)} campaign(s)" in capsys.readouterr().out
+        infos = [json.loads((d / "campaign.json").read_text())["policies"] for d in group]
+        for baseline in ("static", "fixed", "tcp"):
+            want = [sum(i[p]["contacts_moving"] for i in infos) for p in ("cease", baseline)]
+            assert result["cease"][baseline]["contacts_moving"] == want, (group, baseline)
 
 
-def test_the_ssm_off_ablation_is_not_pooled_with_the_shipped_cell(tmp_path):
-    ablation = next(d for d in KEPT.iterdir() if d.name.endswith("-ssm-off"))
-    with pytest.raises(ValueError, match=r"cell\.params"):
-        _compare([_shipped()[0], ablation], tmp_path)
+def test_ranges_of_different_cells_are_not_pooled(tmp_path):
+    groups = _by_cell()
+    assert len(groups) > 1  # the SSM-off ablation at least
+    for other in groups[1:]:
+        with pytest.raises(ValueError, match=r"^cell\."):  # the field that differs, named
+            _compare([groups[0][0], other[0]], tmp_path)
