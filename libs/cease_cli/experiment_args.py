@@ -23,12 +23,12 @@ def param_grid(specs: list[str], campaign: bool = False) -> list[dict[str, float
     from cease_model.coos import CoosParams
     from cease_sim.campaign.runner import cell_overrides, scalar_cell_fields
 
-    axes = []
+    axes, cell = [], scalar_cell_fields()
     for spec in specs:
         name, _, values = spec.partition("=")
         if campaign and "." in name:
             cell_overrides({name: 1.0})  # raises for an unknown field
-        elif name not in scalar_cell_fields() and name not in CoosParams.__dataclass_fields__:
+        elif name not in cell and name not in CoosParams.__dataclass_fields__:
             raise ValueError(f"--param: unknown parameter {name!r}")
         try:
             axes.append([(name, float(v)) for v in values.split(",")])

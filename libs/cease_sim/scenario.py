@@ -161,24 +161,24 @@ def part_centres(scenario: Scenario, t: float, n_parts: int) -> np.ndarray:
     out = np.full((n_parts, 3), np.nan)
     if not len(labels):
         return out
-    order, rows, parts, n = _part_rows(labels.tobytes(), n_parts)
+    order, first, steps, parts, n = _part_rows(labels.tobytes(), n_parts)
     ends = caps[order, :6].reshape(-1, 3)
-    sums = ends[rows[0]]
-    for more, row in rows[1:]:  # point by point, as ndarray.mean sums: the same bits
+    sums = ends[first]
+    for more, row in steps:  # point by point, as ndarray.mean sums: the same bits
         sums[more] += ends[row]
     out[parts] = sums / n
     return out
 
 
 @lru_cache(maxsize=64)
-def _part_rows(label_bytes: bytes, n_parts: int) -> tuple[np.ndarray, list, np.ndarray, np.ndarray]:
-    """For capsule labels (as bytes) :func:`part_centres`' plan: the capsules' order by part, the end-point rows to
-    add (the first of each part, then per step the parts with more and their next rows), the parts' indices and
-    their end-point counts."""
+def _part_rows(label_bytes: bytes, n_parts: int) -> tuple[np.ndarray, np.ndarray, list, np.ndarray, np.ndarray]:
+    """For capsule labels (as bytes) :func:`part_centres`' plan: the capsules' order by part, each part's first
+    end-point row, per further step the parts with more end points and their next rows, the parts' indices and their
+    end-point counts."""
     labels = np.frombuffer(label_bytes, np.int64)
     order = np.argsort(labels, kind="stable")
     ids, starts, counts = np.unique(labels[order], return_index=True, return_counts=True)
     mine = (ids >= 1) & (ids <= n_parts)
     first, n = 2 * starts[mine], 2 * counts[mine]
-    rows = [first] + [(j < n, first[j < n] + j) for j in range(1, int(n.max(initial=1)))]
-    return order, rows, ids[mine] - 1, n[:, None]
+    steps = [(j < n, first[j < n] + j) for j in range(1, int(n.max(initial=1)))]
+    return order, first, steps, ids[mine] - 1, n[:, None]
