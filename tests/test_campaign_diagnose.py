@@ -21,7 +21,9 @@ def scenario():
     return build_scenario(table, "test")
 
 
-def _trace(scenario, in_view: bool, seen: bool, detected: bool, error: float) -> TraceMetric:
+def _trace(
+    scenario, in_view: bool, seen: bool, detected: bool, error: float, mirror: float | None = None
+) -> TraceMetric:
     coos = default_coos()
     trace = TraceMetric(_Node(), scenario, coos.rigs, ("left", "right"), 5 * len(scenario.people))
     n = trace.n_parts
@@ -30,7 +32,10 @@ def _trace(scenario, in_view: bool, seen: bool, detected: bool, error: float) ->
         if detected:
             trace.detected[round(t * 1e9)] = {3}
     truth = part_centres(scenario, 2.0, n)[2]
-    trace.tracks.append((1.95, {3: (truth + np.array([error, 0.0, 0.0]), 0.9)}))
+    tracks = {3: (truth + np.array([error, 0.0, 0.0]), 0.9)}
+    if mirror is not None:  # the left hand's track (id 5), ``mirror`` m from the right hand
+        tracks[5] = (truth + np.array([0.0, mirror, 0.0]), 0.9)
+    trace.tracks.append((1.95, tracks))
     trace.events.append((1.8, "replan"))
     return trace
 
@@ -49,6 +54,16 @@ def test_contacts_are_classified_by_the_first_link_that_failed(scenario, case, w
     got = _trace(scenario, *case).explain(2.0, 3, 1.0, 0.15)
     assert got["why"] == why and got["part"] == 3
     assert got["planner"] == (["replan@-0.20"])
+
+
+def test_a_hand_tracked_under_its_mirror_label_was_guarded(scenario):
+    """Identities swapped (the right hand's track on the left hand, the left hand's on the right): the planner and
+    SSM kept away from an SCE on the hand, so the contact is the reaction's, not the tracker's."""
+    swapped = _trace(scenario, True, True, True, 0.4, mirror=0.05).explain(2.0, 3, 1.0, 0.15)
+    assert swapped["why"] == "reaction" and swapped["nearest_track"] == 5 and swapped["track_error_m"] == 0.4
+    assert swapped["nearest_track_m"] == 0.05
+    far = _trace(scenario, True, True, True, 0.4, mirror=0.3).explain(2.0, 3, 1.0, 0.15)
+    assert far["why"] == "tracker" and far["nearest_track"] == 5
 
 
 def test_the_touching_part_is_the_nearest_to_the_links(scenario):

@@ -6,7 +6,9 @@ Each moving contact is classified by the touching part over the ``window`` befor
 - ``out_of_view``: its centre never in a camera's frustum and never seen (the cameras looked elsewhere);
 - ``occluded``: in a frustum but never seen (the arm or another person in front, or too few pixels);
 - ``detector``: seen but never detected (the error model's misses);
-- ``tracker``: detected, but the track was ≥ ``track_error`` m off the part when the contact began (gating, lag);
+- ``tracker``: detected, but no track — of any label: the planner and SSM keep away from every SCE, whoever's —
+  within ``track_error`` m of the part when the contact began (gating, lag; a track of the part's mirror label on
+  it, ``nearest_track``, is a left/right swap of identities, not a hand left unguarded);
 - ``reaction``: seen, detected and tracked, yet hit (the planner, the CPE gate or the driver reacted too late).
 """
 
@@ -93,8 +95,11 @@ class TraceMetric:
         det = [part in self.detected.get(round(f[0] * 1e9), set()) for f in frames]
         last = [e for e in self.tracks if e[0] <= t0]
         truth = part_centres(self.scenario, t0, self.n_parts)[k]
-        err = float(np.linalg.norm(last[-1][1][part][0] - truth)) if last and part in last[-1][1] else np.inf
-        u = last[-1][1][part][1] if last and part in last[-1][1] else 0.0
+        tracks = last[-1][1] if last else {}
+        err = float(np.linalg.norm(tracks[part][0] - truth)) if part in tracks else np.inf
+        u = tracks[part][1] if part in tracks else 0.0
+        gaps = {i: float(np.linalg.norm(x - truth)) for i, (x, _) in tracks.items()}
+        nearest = min(gaps, key=gaps.__getitem__, default=-1)
         first_seen = next((f[0] for f, s in zip(frames, seen, strict=True) if s), None)
         reacted = [f"{k}@{t - t0:+.2f}" for t, k in self.events if t0 - window <= t <= t0 + 0.3 and k != "original"]
         if not (inside | seen).any():  # the centre out of every frustum and no pixel of it seen
@@ -103,7 +108,7 @@ class TraceMetric:
             why = "occluded"
         elif not any(det):
             why = "detector"
-        elif err >= track_error:
+        elif gaps.get(nearest, np.inf) >= track_error:
             why = "tracker"
         else:
             why = "reaction"
@@ -116,6 +121,8 @@ class TraceMetric:
             "detected": round(float(np.mean(det)), 2) if det else 0.0,
             "first_seen_before_s": None if first_seen is None else round(t0 - first_seen, 2),
             "track_error_m": round(err, 3),
+            "nearest_track": nearest,
+            "nearest_track_m": round(gaps.get(nearest, np.inf), 3),
             "u": round(u, 3),
             "planner": reacted,
         }
