@@ -61,6 +61,10 @@ def test_overrides_reach_the_coos_parameters_and_the_cell():
     with pytest.raises(ValueError, match="unknown parameter 'ssm.nope'"):
         cell_overrides({"ssm.nope": 1.0})
     assert cell_overrides({"tracker.drop_after": 4.0})["tracker"] == {"drop_after": 4.0}
+    whole = cell_overrides({"tracker.relabel_after": 0.0})["tracker"]["relabel_after"]  # an int field: an int
+    assert whole == 0 and isinstance(whole, int)
+    with pytest.raises(ValueError, match="tracker.reseed_after: a whole number, got 2.5"):
+        cell_overrides({"tracker.reseed_after": 2.5})
     with pytest.raises(ValueError, match="unknown parameter 'tracker.nope'"):
         cell_overrides({"tracker.nope": 1.0})
     fewer = cell_overrides({"potentials.max_count": 8.0})["coos_params"]
