@@ -5,7 +5,7 @@ import numpy as np
 
 from cease_model.parts import DEFAULT_PARTS, Part, mirror_groups, part_label
 from cease_model.tracking import mirror_swapped
-from services.tracker.association import unswapped
+from services.tracker.association import Relabelling, unswapped
 
 RA, RH, LA, LH = (part_label(0, k) for k in (1, 2, 3, 4))
 R_HAND, L_HAND = np.array([0.6, -0.2, 0.3]), np.array([0.6, 0.2, 0.3])
@@ -53,3 +53,27 @@ def test_a_swapped_frame_is_relabelled_with_the_arms_and_a_doubled_label_is_left
     assert unswapped([RH, LH, RA], z[[1, 0, 2]], r, groups, priors.get) == [RH, LH, RA]
     assert unswapped([RH, RH, RA], z, r, groups, priors.get) == [RH, RH, RA]  # a false detection beside it
     assert unswapped([RH, LH], z[:2], r[:2], groups, {RH: _prior(R_HAND)}.get) == [RH, LH]  # no left track yet
+
+
+def test_tracks_that_exchanged_places_are_relabelled_once_the_detector_insists():
+    """The hands' tracks sit on each other's hands: correctly labelled frames are exchanged to fit them, until the
+    fifth in a row, when the tracks (and their bookkeeping) are exchanged and the labels kept; a lone swapped frame
+    among correct ones changes nothing."""
+    groups = mirror_groups(DEFAULT_PARTS, 1)
+    tracks = {RH: _prior(L_HAND), LH: _prior(R_HAND)}  # swapped identities
+    gated_run = {RH: 2}
+    relabel = Relabelling(groups, after=5)
+    z, r = np.array([R_HAND, L_HAND]), np.array([_r()] * 2)
+    got = [relabel([RH, LH], z, r, tracks.get, (tracks, gated_run)) for _ in range(5)]
+    assert got[:4] == [[LH, RH]] * 4 and got[4] == [RH, LH]
+    assert np.allclose(tracks[RH][0][:3], R_HAND) and np.allclose(tracks[LH][0][:3], L_HAND)
+    assert gated_run == {LH: 2} and relabel.exchanged == 1
+    assert relabel([RH, LH], z, r, tracks.get, (tracks,)) == [RH, LH]  # now they fit as labelled
+
+    right = {RH: _prior(R_HAND), LH: _prior(L_HAND)}
+    frames = [z, z[[1, 0]], z, z[[1, 0]], z[[1, 0]], z]  # the detector's swaps, never five in a row
+    runs = [relabel([RH, LH], f, r, right.get, (right,)) for f in frames]
+    assert runs == [[RH, LH], [LH, RH], [RH, LH], [LH, RH], [LH, RH], [RH, LH]]
+    assert np.allclose(right[RH][0][:3], R_HAND) and relabel.exchanged == 1
+    swapped, off = {RH: _prior(L_HAND), LH: _prior(R_HAND)}, Relabelling(groups, after=0)  # the earlier tracker
+    assert all(off([RH, LH], z, r, swapped.get, (swapped,)) == [LH, RH] for _ in range(8)) and not off.exchanged

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,3 +43,54 @@ def unswapped(
                     if p in once:
                         out[once[p]] = q
     return out
+
+
+@dataclass
+class Relabelling:
+    """Not in the paper: the tracks' own identities corrected when the detector insists. :func:`unswapped` fits each
+    message's labels to the tracks, so once two mirror tracks have exchanged places (a swap that fitted, a hand
+    crossing the other) every later, correctly labelled message is exchanged too and the tracks stay swapped until
+    one is lost — a right hand tracked as the left for seconds (training scene 1358: 0.38 m from its own track, 2 cm
+    from its mirror's). When a person's labels were exchanged in ``after`` messages in a row (a detector swap in each
+    of them: ``swap_prob⁵`` ≈ 2·10⁻⁵ for the ``mediapipe`` model's 11 %), the tracks are exchanged instead and the
+    measurements keep the detector's labels. ``after`` 0: off."""
+
+    groups: tuple[tuple[tuple[int, int], ...], ...]  # per person: left/right pairs, hands first
+    after: int = 5
+    runs: dict[int, int] = field(default_factory=dict)  # per mirror group: messages in a row that exchanged it
+    exchanged: int = 0  # groups whose tracks were exchanged
+
+    def __call__(
+        self, labels: list[int], z: np.ndarray, r: np.ndarray, prior: Callable[[int], Prior | None], states: tuple
+    ) -> list[int]:
+        """The track each measurement belongs to: :func:`unswapped` of the detector's ``labels``, or those labels for
+        a group whose tracks' entries in every dict of ``states`` (keyed by part id) were just exchanged."""
+        ids = unswapped(labels, z, r, self.groups, prior)
+        if self.after <= 0:
+            return ids
+        out = list(ids)
+        for g, group in enumerate(self.groups):
+            members = {p for pair in group for p in pair}
+            rows = [k for k, pid in enumerate(labels) if pid in members]
+            if not rows:
+                continue
+            self.runs[g] = self.runs.get(g, 0) + 1 if any(out[k] != labels[k] for k in rows) else 0
+            if self.runs[g] >= self.after:
+                for a, b in group:
+                    for state in states:
+                        _exchange(state, a, b)
+                for k in rows:
+                    out[k] = labels[k]
+                self.runs[g], self.exchanged = 0, self.exchanged + 1
+        return out
+
+
+def _exchange(state: dict, a: int, b: int) -> None:
+    va, vb = state.pop(a, _NONE), state.pop(b, _NONE)
+    if vb is not _NONE:
+        state[a] = vb
+    if va is not _NONE:
+        state[b] = va
+
+
+_NONE = object()

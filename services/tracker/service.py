@@ -17,7 +17,7 @@ from cease_model.safe_region import SafeRegionGrid
 from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
-from .association import unswapped
+from .association import Relabelling
 from .safe_regions import SafeRegions
 
 
@@ -28,6 +28,7 @@ class TrackerParams:
     rest_axis: dict[int, np.ndarray] = field(default_factory=dict)  # each part's axis at rest (orientation's zero)
     a_max: float = 5.0
     mirror: tuple[tuple[tuple[int, int], ...], ...] = ()  # per person: left/right pairs, hands first (swaps undone)
+    relabel_after: int = 5  # a person's labels exchanged in this many messages in a row: its tracks are (0: never)
     v_max: float = 2.0
     d_max: float = 3.0
     sigma_v0: float = 0.5
@@ -65,11 +66,10 @@ class Tracker:
         self.detached = 0  # measurements refused and tracks forgotten beyond their Body's reach
         self.tentative: dict[int, tuple[int, float]] = {}  # parts never confirmed: (accepted measurements, since)
         self.candidates: dict[int, tuple[TrackState, int, float]] = {}  # restarts of confirmed tracks, unconfirmed
+        self.relabel = Relabelling(params.mirror, params.relabel_after)
         node.details["tracker"] = lambda: {
-            "gated": self.gated,
-            "reseeded": self.reseeded,
-            "dropped": self.dropped,
-            "detached": self.detached,
+            **{k: getattr(self, k) for k in ("gated", "reseeded", "dropped", "detached")},
+            "relabelled": self.relabel.exchanged,
             "tracks": len(self.tracks),
         }
         self.regions = SafeRegions(grids, params.rigs, params.d_max, params.v_max)
@@ -101,7 +101,8 @@ class Tracker:
         directions = b.get("directions")
         if directions is not None and (len(directions) != n or len(b.get("direction_var", ())) != n):
             raise ValueError(f"directions: {len(directions)} directions for {n} ids (and one variance each)")
-        ids = unswapped(b["ids"].tolist(), b["positions"], b["covariances"], self.p.mirror, lambda i: self.prior(i, t))
+        states = (self.tracks, self.limbs, self.tentative, self.candidates, self.gated_run)
+        ids = self.relabel(b["ids"].tolist(), b["positions"], b["covariances"], lambda i: self.prior(i, t), states)
         for k, (pid, z, r) in enumerate(zip(ids, b["positions"], b["covariances"], strict=True)):
             if pid not in self.p.part_radius:
                 raise ValueError(f"ids: unknown part id {pid}")
