@@ -96,6 +96,41 @@ def test_tracker_fuses_observations_and_loses_certainty_without_them(cell):
     assert b2.service.node.status.rejected == {"handler": 1} and not b2.service.tracks
 
 
+def test_tracker_fuses_a_late_frame_at_its_capture_time(cell):
+    """Frames of a part moving at 1 m/s reach the tracker 50 ms after capture: fused at their capture time, the SCE
+    published at arrival is where the part is then (fused at arrival it would lag 5 cm); a frame stamp from no
+    clock, from the future or older than ``max_latency`` is fused at the message's time."""
+    from services.tracker.inputs import measured_at
+
+    b = Bench(cell, "tracker", "main")
+    x0, v = np.array([1.0, 0.0, 0.3]), np.array([1.0, 0.0, 0.0])
+    for k in range(15):
+        t = 0.1 + k / 30
+        obs = _observation("left", BODY, x0 + v * t, 1e-4) | {"frame_stamp_ns": round(t * 1e9)}
+        b.feed(t + 0.05, "perception", "left", "observations", "cease/observations/v1", obs)
+    sces = [m for m in b.published("sces", "cease/sces/v1", 0.65) if len(m.body["ids"])]
+    last = sces[-1]
+    assert np.linalg.norm(last.body["x"][0] - (x0 + v * last.stamp_ns * 1e-9)) < 0.015
+    assert measured_at(900_000_000, 1.0, 0.5) == 0.9
+    assert measured_at(0, 1.0, 0.5) == measured_at(1_100_000_000, 1.0, 0.5) == measured_at(1, 1.0, 0.5) == 1.0
+
+
+def test_perception_stamps_a_delayed_detectors_output_with_the_frame_it_measured():
+    """The error model's detector answers a frame later (its 42 ms latency at 30 Hz): the observations name the
+    earlier frame's capture time, so the tracker fuses them when they were true."""
+    b = Bench(Cell(load_scenario("exp1")), "perception", "left")
+    cam = b.cell.description.rig("left").camera.pinhole
+    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", [0.0, 0.0]))
+    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    depth, labels = np.full((cam.height, cam.width), 2.0, np.float32), np.zeros((cam.height, cam.width), np.uint16)
+    for at in (0.02, 0.053, 0.086):
+        frame = {"rig": "left", "depth": depth, "labels": labels}
+        b.feed(at, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
+    obs = b.published("observations", "cease/observations/v1", 0.1)
+    assert [m.body["frame_stamp_ns"] for m in obs] == [20_000_000, 20_000_000, 53_000_000]
+    assert [m.stamp_ns for m in obs] == [20_000_000, 53_000_000, 86_000_000]
+
+
 def _scheduler_inputs(b: Bench, cell: Cell) -> dict:
     """Feed a free safe region and level-ish head angles for both rigs at 10 ms; returns SCEs of nobody."""
     grid = cell.grids["left"]

@@ -108,6 +108,7 @@ class PartMeasurements:
     pixels: np.ndarray
     directions: np.ndarray | None = None  # (N, 3) world unit vectors along the limb; zero rows where not seen
     direction_var: np.ndarray | None = None  # (N,) their angular variance (rad²)
+    frames_late: int = 0  # the frame measured was this many frames before the one given (a detector's delay)
 
 
 def part_measurements(

@@ -6,7 +6,7 @@ perfectly with ``error_model = false``; ``mediapipe`` (real RGB-D frames) is reg
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -75,7 +75,7 @@ class LabelDetector:
         if not self.settings.error_model:
             return truth
         self.pending.append(self.modelled(truth, labels, usable, rotation, centre))
-        return self.pending[0]
+        return replace(self.pending[0], frames_late=len(self.pending) - 1)
 
     def modelled(
         self, truth: PartMeasurements, labels: np.ndarray, usable: np.ndarray, rotation: np.ndarray, centre: np.ndarray

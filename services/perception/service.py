@@ -4,6 +4,7 @@ Frames come from whichever camera the rig names (``frame_source``)."""
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,7 @@ class Perception:
         self.angles: np.ndarray | None = None
         self.q: np.ndarray | None = None
         self.frames = 0
+        self.stamps: deque[int] = deque(maxlen=8)  # the latest frames' capture times (a detector's delayed output)
         self._camera: tuple[tuple | None, PinholeCamera] = (None, params.camera)
         self._pose: tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         node.subscribe("servo_driver", params.rig, "head_angles", "cease/head_angles/v1", self.on_angles)
@@ -83,6 +85,8 @@ class Perception:
         )
         valid = (depth > 0) & ~robot
         meas = self.detector.measure(msg.body, depth, valid, rot, centre)
+        self.stamps.append(stamp)
+        measured = self.stamps[-1 - min(meas.frames_late, len(self.stamps) - 1)]  # the frame they come from
         body = {
             "rig": p.rig,
             "ids": meas.ids,
@@ -91,7 +95,7 @@ class Perception:
             "pixels": meas.pixels,
             "camera_position": centre,
             "camera_quaternion": quat,
-            "frame_stamp_ns": stamp,
+            "frame_stamp_ns": measured,
         }
         if meas.directions is not None:
             body |= {"directions": meas.directions, "direction_var": meas.direction_var}

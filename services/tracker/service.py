@@ -18,6 +18,7 @@ from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import Relabelling
+from .inputs import check_rows, measured_at
 from .safe_regions import SafeRegions
 
 
@@ -52,6 +53,7 @@ class TrackerParams:
     publish_hz: float = 10.0  # heartbeat: SCEs at least this often, and the safe regions
     safe_region_hz: float = 15.0
     coalesce_s: float = 0.010  # how long the other rigs' observations of a frame time are awaited
+    max_latency: float = 0.5  # s: measurements are fused at their frame's capture time when it is at most this old
 
 
 class Tracker:
@@ -91,16 +93,11 @@ class Tracker:
 
     def on_observations(self, msg: Message) -> None:
         self._rig(msg.body["rig"])
-        b, t = msg.body, msg.stamp_ns * 1e-9
+        b = msg.body
+        check_rows(b)
+        t = measured_at(b["frame_stamp_ns"], msg.stamp_ns * 1e-9, self.p.max_latency)
         self.frame_stamp_ns = max(self.frame_stamp_ns, b["frame_stamp_ns"])
-        n = len(b["ids"])
-        if not (len(b["positions"]) == len(b["covariances"]) == n):
-            raise ValueError(
-                f"positions: {len(b['positions'])} positions, {len(b['covariances'])} covariances for {n} ids"
-            )
         directions = b.get("directions")
-        if directions is not None and (len(directions) != n or len(b.get("direction_var", ())) != n):
-            raise ValueError(f"directions: {len(directions)} directions for {n} ids (and one variance each)")
         states = (self.tracks, self.limbs, self.tentative, self.candidates, self.gated_run)
         ids = self.relabel(b["ids"].tolist(), b["positions"], b["covariances"], lambda i: self.prior(i, t), states)
         for k, (pid, z, r) in enumerate(zip(ids, b["positions"], b["covariances"], strict=True)):
@@ -179,6 +176,7 @@ class Tracker:
         innovation = z - mean[:3]
         if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
             return None
+        t = max(t, state.stamp)  # a frame older than the track's last update is fused at that update's time
         return TrackState(*kf_update(mean, cov, z, r), t, t)
 
     def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
