@@ -96,23 +96,30 @@ def test_tracker_fuses_observations_and_loses_certainty_without_them(cell):
     assert b2.service.node.status.rejected == {"handler": 1} and not b2.service.tracks
 
 
-def test_tracker_fuses_a_late_frame_at_its_capture_time(cell):
-    """Frames of a part moving at 1 m/s reach the tracker 50 ms after capture: fused at their capture time, the SCE
-    published at arrival is where the part is then (fused at arrival it would lag 5 cm); a frame stamp from no
-    clock, from the future or older than ``max_latency`` is fused at the message's time."""
-    from services.tracker.inputs import measured_at
-
+def _late_frames_error(cell: Cell) -> float:
+    """Frames of a part moving at 1 m/s reach the tracker 50 ms after capture: how far the last SCE is from the
+    part at the SCE's time."""
     b = Bench(cell, "tracker", "main")
     x0, v = np.array([1.0, 0.0, 0.3]), np.array([1.0, 0.0, 0.0])
     for k in range(15):
         t = 0.1 + k / 30
         obs = _observation("left", BODY, x0 + v * t, 1e-4) | {"frame_stamp_ns": round(t * 1e9)}
         b.feed(t + 0.05, "perception", "left", "observations", "cease/observations/v1", obs)
-    sces = [m for m in b.published("sces", "cease/sces/v1", 0.65) if len(m.body["ids"])]
-    last = sces[-1]
-    assert np.linalg.norm(last.body["x"][0] - (x0 + v * last.stamp_ns * 1e-9)) < 0.015
+    last = [m for m in b.published("sces", "cease/sces/v1", 0.65) if len(m.body["ids"])][-1]
+    return float(np.linalg.norm(last.body["x"][0] - (x0 + v * last.stamp_ns * 1e-9)))
+
+
+def test_tracker_fuses_a_late_frame_at_its_capture_time_when_told(cell):
+    """With ``max_latency`` the frames are fused at their capture time and the SCE is where the part is; by default
+    (0) on arrival, 5 cm behind it; a frame stamp from no clock, from the future or older than ``max_latency`` is
+    fused at the message's time."""
+    from services.tracker.inputs import measured_at
+
+    capture = Cell(load_scenario("exp1"), error_model=False, tracker={"max_latency": 0.5})
+    assert _late_frames_error(capture) < 0.015 and _late_frames_error(cell) > 0.035
     assert measured_at(900_000_000, 1.0, 0.5) == 0.9
     assert measured_at(0, 1.0, 0.5) == measured_at(1_100_000_000, 1.0, 0.5) == measured_at(1, 1.0, 0.5) == 1.0
+    assert measured_at(900_000_000, 1.0, 0.0) == 1.0
 
 
 def test_perception_stamps_a_delayed_detectors_output_with_the_frame_it_measured():

@@ -20,6 +20,7 @@ def measured_at(frame_stamp_ns: int, now: float, max_latency: float) -> float:
     """The measurements' time (s): their frame's capture time when it lies within ``max_latency`` before ``now``
     (the message's time), else ``now`` — fused at their arrival, a detector's delay (42 ms p50 here) would put every
     track a hand's ``v × delay`` behind it (8 cm at 2 m/s). A stamp from no clock (0, −1: benches, old senders) or
-    from the future falls back to the message's time."""
+    from the future falls back to the message's time. ``max_latency`` 0 (the default, README "Decisions"): on
+    arrival."""
     t = frame_stamp_ns * 1e-9
     return t if frame_stamp_ns > 0 and 0.0 <= now - t <= max_latency else now

@@ -53,7 +53,7 @@ class TrackerParams:
     publish_hz: float = 10.0  # heartbeat: SCEs at least this often, and the safe regions
     safe_region_hz: float = 15.0
     coalesce_s: float = 0.010  # how long the other rigs' observations of a frame time are awaited
-    max_latency: float = 0.5  # s: measurements are fused at their frame's capture time when it is at most this old
+    max_latency: float = 0.0  # s: fuse measurements at their frame's capture time when at most this old (0: on arrival)
 
 
 class Tracker:
