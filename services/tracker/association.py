@@ -85,12 +85,13 @@ class Relabelling:
         return out
 
 
+_NONE = object()  # a part with no entry in a state dict
+
+
 def _exchange(state: dict, a: int, b: int) -> None:
+    """Parts ``a`` and ``b`` exchange their entries in ``state`` (one without an entry gives the other none)."""
     va, vb = state.pop(a, _NONE), state.pop(b, _NONE)
     if vb is not _NONE:
         state[a] = vb
     if va is not _NONE:
         state[b] = va
-
-
-_NONE = object()
