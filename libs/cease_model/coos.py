@@ -127,6 +127,8 @@ class Coos:
         self.rigs, self.grids, self.params = rigs, grids, params
         self.rest = None if rest is None or params.rest_bias == 0.0 else as_finite("rest", rest, (3,))
         self.rest_axes = None if self.rest is None else [unit(self.rest - rig.position) for rig in rigs]
+        self.rest_weights = params.alpha ** np.arange(1, params.steps + 1)  # αʲ, the last with the tail's Σ_{j>n} αʲ
+        self.rest_weights[-1] += params.rest_tail * params.alpha ** (params.steps + 1) / (1 - params.alpha or 1.0)
 
     # -- per-cycle precomputation -------------------------------------------------------------------------------
     def check_input(self, inp: PlanningInput) -> None:
@@ -211,9 +213,7 @@ class Coos:
             return np.zeros(len(trajs))
         p = self.params
         theta = angle_between(self.rigs[r].direction(trajs[:, 1:]), self.rest_axes[r])
-        weights = p.alpha ** np.arange(1, p.steps + 1)
-        weights[-1] += p.rest_tail * p.alpha ** (p.steps + 1) / (1.0 - p.alpha) if p.rest_tail else 0.0
-        return -p.rest_bias * theta @ weights
+        return -p.rest_bias * theta @ self.rest_weights
 
     def smoothness(self, r: int, trajs: np.ndarray) -> np.ndarray:
         """``Σ_j αʲ ln p(s^j | s^{j−1})`` per candidate: ``−θ²/(2σ²)`` with θ the arc between consecutive optical

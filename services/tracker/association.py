@@ -60,6 +60,9 @@ class Relabelling:
     runs: dict[int, int] = field(default_factory=dict)  # per mirror group: messages in a row that exchanged it
     exchanged: int = 0  # groups whose tracks were exchanged
 
+    def __post_init__(self) -> None:
+        self.members = [{p for pair in group for p in pair} for group in self.groups]  # each group's part ids
+
     def __call__(
         self, labels: list[int], z: np.ndarray, r: np.ndarray, prior: Callable[[int], Prior | None], states: tuple
     ) -> list[int]:
@@ -69,8 +72,7 @@ class Relabelling:
         if self.after <= 0:
             return ids
         out = list(ids)
-        for g, group in enumerate(self.groups):
-            members = {p for pair in group for p in pair}
+        for g, (group, members) in enumerate(zip(self.groups, self.members, strict=True)):
             rows = [k for k, pid in enumerate(labels) if pid in members]
             if not rows:
                 continue

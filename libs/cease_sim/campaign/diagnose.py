@@ -96,9 +96,8 @@ class TraceMetric:
         last = [e for e in self.tracks if e[0] <= t0]
         truth = part_centres(self.scenario, t0, self.n_parts)[k]
         tracks = last[-1][1] if last else {}
-        err = float(np.linalg.norm(tracks[part][0] - truth)) if part in tracks else np.inf
-        u = tracks[part][1] if part in tracks else 0.0
         gaps = {i: float(np.linalg.norm(x - truth)) for i, (x, _) in tracks.items()}
+        err, u = gaps.get(part, np.inf), tracks[part][1] if part in tracks else 0.0
         nearest = min(gaps, key=gaps.__getitem__, default=-1)
         first_seen = next((f[0] for f, s in zip(frames, seen, strict=True) if s), None)
         reacted = [f"{k}@{t - t0:+.2f}" for t, k in self.events if t0 - window <= t <= t0 + 0.3 and k != "original"]

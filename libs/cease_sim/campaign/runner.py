@@ -53,7 +53,8 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
 
     from ..cell import Cell
 
-    classes = {"tracker.": TrackerParams, "planner.": PlannerParams, "watchdog.": WatchdogParams}
+    targets = {"tracker.": (TrackerParams, "tracker"), "planner.": (PlannerParams, "planning")}
+    targets["watchdog."] = (WatchdogParams, "guard")
     known = {
         "ssm.": {*SsmParams.__dataclass_fields__, "off"},
         "tracker.": set(TrackerParams.__dataclass_fields__),
@@ -69,9 +70,9 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"--param: unknown parameter {unknown[0]!r}")
     out: dict[str, Any] = {k: type(getattr(Cell, k, v))(v) for k, v in params.items() if k in cell}
-    for prefix, name in (("tracker.", "tracker"), ("planner.", "planning"), ("watchdog.", "guard")):
+    for prefix, (cls, name) in targets.items():
         if group[prefix]:
-            out[name] = {k: _as_field(classes[prefix], prefix + k, v) for k, v in group[prefix].items()}
+            out[name] = {k: _as_field(cls, prefix, k, v) for k, v in group[prefix].items()}
     ssm = group["ssm."]
     ssm_set = {k: type(getattr(CAMPAIGN_SSM, k))(v) for k, v in ssm.items() if k != "off"}
     out["ssm"] = None if ssm.get("off") else replace(CAMPAIGN_SSM, **ssm_set)
@@ -82,11 +83,11 @@ def cell_overrides(params: dict[str, float]) -> dict[str, Any]:
     return out | ({"coos_params": replace(DEFAULT_COOS, **wanted)} if wanted else {})
 
 
-def _as_field(cls: type, name: str, value: float) -> float | int | bool:
-    """``value`` as the type of ``cls``'s field (a whole number for an ``int``, 0 or 1 for a flag)."""
-    default = cls.__dataclass_fields__[name.split(".", 1)[1]].default
+def _as_field(cls: type, prefix: str, key: str, value: float) -> float | int | bool:
+    """``value`` as the type of ``cls``'s field ``key`` (a whole number for an ``int``, 0 or 1 for a flag)."""
+    default = cls.__dataclass_fields__[key].default
     if isinstance(default, bool | int) and value != int(value):
-        raise ValueError(f"--param {name}: a whole number, got {value}")
+        raise ValueError(f"--param {prefix}{key}: a whole number, got {value}")
     return type(default)(value) if isinstance(default, bool | int) else value
 
 
