@@ -58,17 +58,20 @@ def test_moving_toward_a_near_hand_violates_at_rest_or_far_it_does_not(arm):
     qd = _toward(arm, near)
     m = _metric(arm, near)
     still = np.zeros((HAND, 3))
-    assert m.scale(_at(near), still, Q, qd) < 0.5  # inside eq. 1's separation: the arm should (nearly) stand
+    scale, part = m.scale(_at(near), still, Q, qd)
+    assert scale < 0.5 and part == HAND  # inside eq. 1's separation: the arm should (nearly) stand
     for k, speed in enumerate([qd, qd, np.zeros(6), qd]):  # the first: no velocity known yet, not judged
         m.on_joint_state(_Msg(1.0 + 0.01 * k, Q, speed))
     assert m.violated == [False, True, False, True]  # at rest: no violation, however near
     assert m.summary() == {"ssm_violations": 2, "ssm_violation_s": 0.02}
+    assert m.limiting == [0, HAND, 0, HAND]
+    assert m.violations() == [(1.01, HAND, 0.01), (1.03, HAND, 0.01)]  # start, limiting part, seconds
     far = tcp + np.array([0.0, 0.0, 1.5])
-    assert _metric(arm, far).scale(_at(far), still, Q, _toward(arm, far)) == 1.0
+    assert _metric(arm, far).scale(_at(far), still, Q, _toward(arm, far)) == (1.0, 0)
     coming = still.copy()
     coming[HAND - 1] = [0.0, 0.0, -1.5]  # the hand 0.6 m off, coming down at the arm at 1.5 m/s
     mid = tcp + np.array([0.0, 0.0, 0.6])
-    assert m.scale(_at(mid), coming, Q, _toward(arm, mid)) < m.scale(_at(mid), still, Q, _toward(arm, mid))
+    assert m.scale(_at(mid), coming, Q, _toward(arm, mid))[0] < m.scale(_at(mid), still, Q, _toward(arm, mid))[0]
 
 
 def _at(p: np.ndarray) -> np.ndarray:

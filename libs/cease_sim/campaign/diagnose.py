@@ -1,7 +1,9 @@
-"""Why a campaign run touched a person or lost coverage: per frame, which rig had each part in its frustum, saw it
-(≥ ``min_pixels``), detected it, and what the tracker and the arm did before each contact.
+"""Why a campaign run touched a person, came too near one or lost coverage: per frame, which rig had each part in its
+frustum, saw it (≥ ``min_pixels``), detected it, and what the tracker and the arm did before each contact.
 
-Each moving contact is classified by the touching part over the ``window`` before it began:
+Each moving contact is classified by the touching part over the ``window`` before it began — and each violation of
+the protective separation judged against the truth (:mod:`.ssm_truth`) by the part that limited the truth's speed
+scale when it began:
 
 - ``out_of_view``: its centre never in a camera's frustum and never seen (the cameras looked elsewhere);
 - ``occluded``: in a frustum but never seen (the arm or another person in front, or too few pixels);
@@ -140,12 +142,13 @@ def touching_part(scenario: Scenario, arm: Any, t: float, q: np.ndarray) -> int:
 
 def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[str, Any]:
     """Run ``job`` (:class:`.runner.Job`) with :class:`TraceMetric`: its summary, the view shares, and each moving
-    contact explained (:meth:`TraceMetric.explain`)."""
+    contact and each SSM violation explained (:meth:`TraceMetric.explain`)."""
     from ..avoidance import ContactMetric
     from ..coverage import CoverageMetric, run_lockstep
     from ..human import PARTS
     from .metrics import ProgressMetric, run_summary
     from .runner import job_cell
+    from .ssm_truth import for_cell
 
     scenario, cell = job_cell(job)
     n_parts = len(scenario.people) * len(PARTS)
@@ -154,6 +157,7 @@ def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[s
         "contact": lambda node: ContactMetric(node, scenario, cell.arm),
         "coverage": lambda node: CoverageMetric(node, n_parts, cell.min_pixels),
         "trace": lambda node: TraceMetric(node, scenario, cell.coos.rigs, tuple(cell.rig_names), n_parts),
+        "ssm_truth": lambda node: for_cell(node, scenario, cell),
     }
     o = run_lockstep(cell, job.duration, observers).observers
     summary = run_summary(o["contact"], o["coverage"], o["progress"])
@@ -167,6 +171,9 @@ def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[s
             t0, q = trace.joints[a]
             part = touching_part(scenario, cell.arm, t0, q)
             explained.append(trace.explain(t0, part, window, track_error) | {"s": round((b - a) * 0.01, 2)})
+    violations = [
+        trace.explain(t0, part, window, track_error) | {"s": s} for t0, part, s in o["ssm_truth"].violations()
+    ]
     keep = ("contacts_moving", "min_separation_m", "segments", "held_s", "coverage")
     return {
         "seed": job.seed,
@@ -174,4 +181,5 @@ def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[s
         **{k: summary[k] for k in keep},
         "view": trace.shares(),
         "contacts": explained,
+        "ssm_violations": violations,
     }

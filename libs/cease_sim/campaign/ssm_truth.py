@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from cease_model.arm import ArmModel
-from cease_model.ssm import SsmParams, limb_envelopes
-from cease_model.ssm_directed import directed_scale, directed_speeds
+from cease_model.ssm import SsmParams, limb_envelopes, limb_pairs
+from cease_model.ssm_directed import directed_scales, directed_speeds
 from cease_runtime.bus import Message, Node, QoS
 
 from ..avoidance import MOVING_RAD_S
@@ -39,6 +39,7 @@ class SsmTruthMetric:
     limbs: tuple[tuple[int, int], ...]
     extents: dict[int, tuple[float, float, float]]
     violated: list[bool] = field(default_factory=list)  # per joint state
+    limiting: list[int] = field(default_factory=list)  # per joint state: the part id that limits the scale (0: none)
     t: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -50,20 +51,29 @@ class SsmTruthMetric:
         self.n_parts = int(self.ids.max(initial=0))
         self.last: tuple[float, np.ndarray] | None = None  # the previous joint state's time and true centres
 
-    def scale(self, x: np.ndarray, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> float:
+    def scale(self, x: np.ndarray, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[float, int]:
         """The truth's directed speed scale for the arm at ``q`` moving at ``qd``, the parts' true centres ``x`` and
-        velocities ``v`` by id − 1 (NaN: absent); 1 where nothing limits it."""
+        velocities ``v`` by id − 1 (NaN: absent) — 1 where nothing limits it — and the id of the part that limits it
+        (0: none; of a limb, its end nearer the arm)."""
         present = np.isfinite(x[self.ids - 1]).all(axis=1) & np.isfinite(v[self.ids - 1]).all(axis=1)
         ids = self.ids[present]
         if not len(ids):
-            return 1.0
+            return 1.0, 0
         zero = np.zeros(len(ids))
         fields = (self.radii[present], zero, zero)  # radius, σ_x, σ_v: the truth is certain
         seg, vel, (r, sx, sv) = limb_envelopes(ids, x[ids - 1], v[ids - 1], fields, self.limbs, self.extents)
         caps, ahead = self.arm.capsules_at(q), self.arm.capsules_at(q + qd * DT)
         d, v_h, v_r = directed_speeds(seg, vel, caps, ahead, DT)
         t_s = self.ssm.onset + float(np.max(np.abs(qd) / self.acceleration))
-        return directed_scale(d - r, v_h, v_r, sx, sv, t_s, self.ssm)
+        scales = directed_scales(d - r, v_h, v_r, sx, sv, t_s, self.ssm)
+        row = int(np.argmin(scales))
+        scale = float(min(scales[row], 1.0))
+        if scale >= 1.0:
+            return 1.0, 0
+        if row >= len(ids):  # a limb: the end of it nearer the arm
+            ends = limb_pairs(ids, self.limbs)[row - len(ids)]
+            row = int(ends[np.argmin(d[ends])])
+        return scale, int(ids[row])
 
     def on_joint_state(self, msg: Message) -> None:
         """The parts' true centres now, their velocities since the previous joint state; judged when moving."""
@@ -73,7 +83,16 @@ class SsmTruthMetric:
         self.last = (t, x)
         self.t.append(t)
         moving = bool(np.abs(qd).max() > MOVING_RAD_S)
-        self.violated.append(moving and self.scale(x, v, np.asarray(msg.body["q"], float), qd) < 1.0 - TOLERANCE)
+        scale, part = self.scale(x, v, np.asarray(msg.body["q"], float), qd) if moving else (1.0, 0)
+        violated = scale < 1.0 - TOLERANCE
+        self.violated.append(violated)
+        self.limiting.append(part if violated else 0)
+
+    def violations(self) -> list[tuple[float, int, float]]:
+        """Each violation: its start time, the part that limited the scale then, its duration (s)."""
+        edges = np.diff(np.r_[0, np.array(self.violated, int), 0])
+        spans = zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True)
+        return [(self.t[a], self.limiting[a], round((b - a) * mean_step(self.t), 3)) for a, b in spans]
 
     def summary(self) -> dict[str, float | int]:
         """``ssm_violations``: maximal runs of violating joint states; ``ssm_violation_s``: their time."""
