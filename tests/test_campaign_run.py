@@ -10,6 +10,7 @@ import pytest
 
 from cease_cli import campaign as campaign_cli
 from cease_sim.campaign import run_campaign
+from cease_sim.campaign.runner import Job, services_params
 from services.arm_driver.watchdog import HOLDS
 
 
@@ -19,6 +20,10 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert data["scenes"] == 1 and data["split"] == "evaluation" and data["duration_s"] == 2.0
     assert data["cell"]["ssm"]["directed"] and data["cell"]["coos"]["a_max"] == 2.0  # what the cell ran with
     assert data["cell"]["octree_decay_s"] == 3.0
+    services = data["cell"]  # … and what the tracker, the planner, the driver and its watchdog ran with
+    assert services["tracker"]["relabel_after"] == 5 and services["tracker"]["max_latency"] == 0.0
+    assert services["arm_planner"]["planner"]["sce_padding"] == 0.15 and services["arm_planner"]["cpe_threshold"] == 0.5
+    assert services["arm_driver"]["watchdog"]["resume_after"] == 0.5 and services["arm_driver"]["control_hz"] == 100
     p = data["policies"]["static"]
     assert isinstance(p["contacts_moving"], int) and isinstance(p["contacts_stopped"], int)
     assert isinstance(p["contact_moving_s"], float) and len(p["min_separation_m"]) == 1
@@ -44,6 +49,8 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
 def test_a_campaign_with_a_setting_reports_it_and_replays_with_it(tmp_path):
     report = run_campaign(tmp_path, 10000, 1, ["static"], 2.0, jobs=1, show=False, params={"ssm.k_sigma": 0.75})
     assert json.loads((tmp_path / "campaign.json").read_text())["cell"]["params"] == {"ssm.k_sigma": 0.75}
+    job = Job(10000, "cease", str(tmp_path / "scenes" / "scene-10000.toml"), 2.0, (("tracker.relabel_after", 3.0),))
+    assert services_params(job)["tracker"]["relabel_after"] == 3  # a setting shows in what the services ran with
     runs = {r.name for r in (tmp_path / "runs").iterdir()}
     assert runs == {"10000-reference.json", "10000-static-ssm.k_sigma=0.75.json"}  # the reference runs without it
     assert "--param ssm.k_sigma=0.75 --out" in report["worst"][0]["replay"]

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .runner import REFERENCE, Job, cell_overrides, run_all
+from .runner import REFERENCE, Job, cell_overrides, run_all, services_params
 from .scenes import split, write_scene
 
 
@@ -41,7 +41,6 @@ def run_campaign(
     if params:
         cell_overrides(params)  # an unknown name fails before any run
         cell["params"] = dict(params)
-    info["cell"] = cell  # what the cell ran with, reported with the result
     scenes = [write_scene(out, s, duration) for s in seeds]
     setting = tuple(sorted((params or {}).items()))
     work = [
@@ -49,6 +48,7 @@ def run_campaign(
         for s in scenes
         for p in (REFERENCE, *policies)
     ]
+    info["cell"] = cell | services_params(work[1])  # what the cell ran with, reported with the result
     runs = run_all(work, out, jobs, show)
     result, table = report.build(scenes, runs, policies, info, out)
     wall = sum(r["wall_s"] for r in runs)

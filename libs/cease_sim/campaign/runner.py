@@ -105,6 +105,26 @@ def job_cell(job: Job) -> tuple[Any, Any]:
     return scenario, Cell(scenario, policy, job.seed, planner=True, oracle=job.policy == ORACLE, **overrides)
 
 
+def services_params(job: Job) -> dict[str, dict[str, Any]]:
+    """What ``job``'s tracker, arm planner (with its ``PlannerParams`` and octree), arm driver and watchdog run with:
+    their number, flag and text fields, as built for the cell (campaign.json's ``cell``)."""
+    from dataclasses import fields
+
+    from cease_cell.builders import arm_driver_params, arm_planner_params, tracker_params
+
+    def scalars(params: Any) -> dict[str, Any]:
+        values = {f.name: getattr(params, f.name) for f in fields(params)}
+        return {k: v for k, v in values.items() if isinstance(v, bool | int | float | str)}
+
+    a = job_cell(job)[1].assembly
+    planner, driver = arm_planner_params(a, "main"), arm_driver_params(a, "main")
+    return {
+        "tracker": scalars(tracker_params(a, "main")),
+        "arm_planner": scalars(planner) | {"planner": scalars(planner.planner), "octree": scalars(planner.octree)},
+        "arm_driver": scalars(driver) | {"watchdog": scalars(driver.watchdog)},
+    }
+
+
 def run_job(job: Job) -> dict[str, Any]:
     """One run on the lockstep bus; its metrics (:mod:`.metrics`) with the seed, policy and wall time."""
     from ..avoidance import ContactMetric
