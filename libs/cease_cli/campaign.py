@@ -63,6 +63,16 @@ def register(kinds: argparse._SubParsersAction) -> None:
     b.add_argument("--tilt-step", type=float, default=15.0, help="grid step in tilt, degrees")
     b.add_argument("--jobs", type=int, default=2, help="parallel processes")
     b.set_defaults(run=run_bound_command)
+    d = kinds.add_parser(
+        "diagnose",
+        help="replay every run of a campaign with a moving contact or an SSM violation and say why each happened",
+        description="Each incident classified by the part's cameras, detector and track in the 1.5 s before "
+        "(out_of_view, occluded, detector, tracker, reaction: cease_sim.campaign.diagnose); DIR/diagnosis.json.",
+    )
+    d.add_argument("dir", type=Path, help="a finished campaign directory (campaign.json, runs.csv, scenes/)")
+    d.add_argument("--policies", default=None, help="comma-separated policies to replay (default: all)")
+    d.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    d.set_defaults(run=run_diagnose_command)
 
 
 def run_campaign_command(args: argparse.Namespace) -> int:
@@ -138,4 +148,20 @@ def run_bound_command(args: argparse.Namespace) -> int:
     result = campaign_bound(args.dir, params, args.jobs)
     print(bound_table(result))
     print(f"{(time.perf_counter() - start) / 60:.1f} min; wrote {args.dir / 'coverage_bound.json'}")
+    return 0
+
+
+def run_diagnose_command(args: argparse.Namespace) -> int:
+    from cease_sim.campaign.explain import explain_campaign, tally_text
+
+    if not 1 <= args.jobs <= 64:
+        raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
+    names = None if args.policies is None else set(_policies(args.policies, extra=("oracle",)))
+    start = time.perf_counter()
+    result = explain_campaign(args.dir, names, args.jobs)
+    print(tally_text(result) or "no run with a moving contact or an SSM violation")
+    print(
+        f"{len(result['runs'])} runs replayed, {(time.perf_counter() - start) / 60:.1f} min; "
+        f"wrote {args.dir / 'diagnosis.json'}"
+    )
     return 0
