@@ -18,12 +18,14 @@ from .sce import SCEs, certainty
 
 @dataclass
 class TrackState:
-    """State ``[x, v]`` (6,) and covariance (6, 6) of one tracked part, and when it was last measured."""
+    """State ``[x, v]`` (6,) and covariance (6, 6) of one tracked part, when it was last measured and until when it
+    is taken to manoeuvre."""
 
     mean: np.ndarray
     cov: np.ndarray
     stamp: float
     last_seen: float
+    manoeuvring_until: float = -np.inf  # predictions until then use the manoeuvre's acceleration (track_update)
 
 
 _EYE3, _EYE6 = np.eye(3), np.eye(6)
@@ -47,6 +49,33 @@ def kf_update(mean: np.ndarray, cov: np.ndarray, z: np.ndarray, r: np.ndarray) -
     i_kh = _EYE6 - k @ h
     new_cov = i_kh @ cov @ i_kh.T + k @ r @ k.T
     return mean + k @ (z - h @ mean), 0.5 * (new_cov + new_cov.T)
+
+
+def track_update(
+    state: TrackState,
+    z: np.ndarray,
+    r: np.ndarray,
+    t: float,
+    a_max: float,
+    gate: float,
+    manoeuvre: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> TrackState | None:
+    """``state`` predicted to ``t`` (:func:`kf_predict`) and updated with the measurement ``z`` (covariance ``r``),
+    or ``None`` when ``z`` lies beyond ``gate`` (Mahalanobis²) of the prediction; a frame older than the track's last
+    update is fused at that update's time. Not in the paper: ``manoeuvre = (d², a, hold)`` — a measurement beyond
+    ``d²`` of the prediction (a hand setting off) makes the predictions of the next ``hold`` s grow at acceleration
+    ``a`` instead of ``a_max``, so the velocity follows the hand sooner, while a still hand's track stays smooth
+    (maneuver detection with noise-level switching); ``d²`` 0: off."""
+    on, a_high, hold = manoeuvre
+    a = max(a_high, a_max) if t < state.manoeuvring_until else a_max
+    mean, cov = kf_predict(state.mean, state.cov, max(t - state.stamp, 0.0), a)
+    innovation = z - mean[:3]
+    d2 = innovation @ np.linalg.solve(cov[:3, :3] + r, innovation)
+    if d2 > gate:
+        return None
+    until = t + hold if 0.0 < on < d2 else state.manoeuvring_until
+    t = max(t, state.stamp)
+    return TrackState(*kf_update(mean, cov, z, r), t, t, until)
 
 
 def mirror_swapped(

@@ -14,7 +14,7 @@ import numpy as np
 from cease_model.arm import ArmModel
 from cease_model.orientation import LimbTrack, limb_new, limb_predict, limb_update
 from cease_model.safe_region import SafeRegionGrid
-from cease_model.tracking import TrackState, beyond_reach, kf_predict, kf_update, new_track, sce_cpe, tracks_to_sces
+from cease_model.tracking import TrackState, beyond_reach, kf_predict, new_track, sce_cpe, track_update, tracks_to_sces
 from cease_runtime.bus import Message, Node, QoS
 
 from .association import Relabelling
@@ -36,6 +36,9 @@ class TrackerParams:
     sigma_o: float = 0.2
     sigma_w: float = 0.5
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
+    manoeuvre_d2: float = 0.0  # a measurement this far (Mahalanobis², within the gate): the part manoeuvres (0: never)
+    manoeuvre_a: float = 10.0  # m/s²: ... its track's predictions then grow at a reaching hand's acceleration ...
+    manoeuvre_s: float = 0.3  # ... for this long
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
     # tentative again: a false detection must not move a lost track beside the arm)
     drop_after: float = 2.0  # s: a track unmeasured this long is dropped; the safe region covers what is unseen
@@ -171,13 +174,9 @@ class Tracker:
 
     def fused(self, state: TrackState, z: np.ndarray, r: np.ndarray, t: float) -> TrackState | None:
         """``state`` predicted to ``t`` and updated with ``z``, or ``None`` when ``z`` lies outside ``gate``
-        (Mahalanobis²) of the prediction."""
-        mean, cov = self.forecast(state, t)
-        innovation = z - mean[:3]
-        if innovation @ np.linalg.solve(cov[:3, :3] + r, innovation) > self.p.gate:
-            return None
-        t = max(t, state.stamp)  # a frame older than the track's last update is fused at that update's time
-        return TrackState(*kf_update(mean, cov, z, r), t, t)
+        (Mahalanobis²) of the prediction (:func:`~cease_model.tracking.track_update`, with the manoeuvre's)."""
+        p = self.p
+        return track_update(state, z, r, t, p.a_max, p.gate, (p.manoeuvre_d2, p.manoeuvre_a, p.manoeuvre_s))
 
     def challenge(self, pid: int, z: np.ndarray, r: np.ndarray, t: float) -> bool:
         """A measurement outside a confirmed track's gate may agree with its restart candidate: once
