@@ -36,7 +36,7 @@ class TrackerParams:
     sigma_o: float = 0.2
     sigma_w: float = 0.5
     gate: float = 16.27  # χ²(3) at 99.9 %: a measurement this far (Mahalanobis²) from its track is not it
-    manoeuvre_d2: float = 0.0  # a measurement this far (Mahalanobis², within the gate): the part manoeuvres (0: never)
+    manoeuvre_d2: float = 7.81  # a measurement this far (Mahalanobis², χ²(3) 95 %): the part manoeuvres (0: never)
     manoeuvre_a: float = 10.0  # m/s²: ... its track's predictions then grow at a reaching hand's acceleration ...
     manoeuvre_s: float = 0.3  # ... for this long
     regate_after: float = 1.0  # s: a track unmeasured this long takes the next measurement wherever it is (and is
