@@ -78,3 +78,30 @@ def _at(p: np.ndarray) -> np.ndarray:
     x = np.full((HAND, 3), np.nan)
     x[HAND - 1] = p
     return x
+
+
+class _Two:
+    """Two still parts, a forearm's ends (RA, RH: 5 cm balls), either side of the tool: the limb between them passes
+    over it."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray) -> None:
+        self.a, self.b = a, b
+
+    def shapes(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return np.array([[*self.a, *self.a, 0.05], [*self.b, *self.b, 0.05]]), np.array([HAND - 1, HAND])
+
+
+def test_a_limb_that_limits_is_reported_by_its_end_nearer_the_arm(arm):
+    tcp = arm.tcp_positions(Q)[0]
+    a, b = tcp + np.array([-0.35, 0.0, 0.2]), tcp + np.array([0.3, 0.0, 0.2])
+    radius = {HAND - 1: 0.05, HAND: 0.05}
+    limbed = SsmTruthMetric(_Node(), _Two(a, b), arm, CAMPAIGN_SSM, np.full(6, 4.0), radius, ((HAND - 1, HAND),), {})
+    alone = SsmTruthMetric(_Node(), _Two(a, b), arm, CAMPAIGN_SSM, np.full(6, 4.0), radius, (), {})
+    x = np.full((HAND, 3), np.nan)
+    x[HAND - 2], x[HAND - 1] = a, b
+    qd = _toward(arm, tcp + np.array([0.0, 0.0, 0.2]))
+    with_limb, part = limbed.scale(x, np.zeros_like(x), Q, qd)
+    assert with_limb < alone.scale(x, np.zeros_like(x), Q, qd)[0]  # the forearm over the tool limits, not its ends
+    links = arm.capsule_segments(Q)[0]
+    ends = [people_clearance(links, np.array([[*p, *p, 0.05]])) for p in (a, b)]
+    assert part == (HAND - 1, HAND)[int(np.argmin(ends))]  # the end nearer the arm's links
