@@ -72,3 +72,10 @@ def test_the_touching_part_is_the_nearest_to_the_links(scenario):
     _, labels = scenario.shapes(3.0)
     part = touching_part(scenario, arm, 3.0, q)
     assert part in set(labels.tolist())
+
+
+def test_a_part_with_no_track_has_no_track_error(scenario):
+    trace = _trace(scenario, True, True, True, 0.0)
+    trace.tracks.clear()
+    got = trace.explain(2.0, 3, 1.0, 0.15)
+    assert got["why"] == "tracker" and got["track_error_m"] is None and got["nearest_track_m"] is None  # JSON: null

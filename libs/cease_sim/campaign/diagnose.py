@@ -121,9 +121,9 @@ class TraceMetric:
             "seen": round(float(seen.mean()), 2) if len(frames) else 0.0,
             "detected": round(float(np.mean(det)), 2) if det else 0.0,
             "first_seen_before_s": None if first_seen is None else round(t0 - first_seen, 2),
-            "track_error_m": round(err, 3),
+            "track_error_m": round(err, 3) if np.isfinite(err) else None,  # None: no track of the part
             "nearest_track": nearest,
-            "nearest_track_m": round(gaps.get(nearest, np.inf), 3),
+            "nearest_track_m": round(gaps[nearest], 3) if nearest in gaps else None,
             "u": round(u, 3),
             "planner": reacted,
         }
