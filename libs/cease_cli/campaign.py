@@ -8,6 +8,7 @@ import json
 import time
 from pathlib import Path
 
+from .experiment_args import jobs as _jobs
 from .experiment_args import param_grid
 from .experiment_args import policies as _policies
 
@@ -82,8 +83,7 @@ def run_campaign_command(args: argparse.Namespace) -> int:
     names = _policies(args.policies, extra=("oracle",))
     if not 1 <= args.n <= 10000:
         raise ValueError(f"--n: must be in [1, 10000], got {args.n}")
-    if not 1 <= args.jobs <= 64:
-        raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
+    _jobs(args.jobs)
     if not 2.0 <= args.duration <= 600.0:
         raise ValueError(f"--duration: must be in [2, 600] s, got {args.duration}")
     settings = param_grid(args.param, campaign=True)
@@ -141,8 +141,7 @@ def run_compare_command(args: argparse.Namespace) -> int:
 def run_bound_command(args: argparse.Namespace) -> int:
     from cease_sim.campaign.coverage_bound import BoundParams, bound_table, campaign_bound
 
-    if not 1 <= args.jobs <= 64:
-        raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
+    _jobs(args.jobs)
     params = BoundParams(args.every, args.pan_step, args.tilt_step)
     start = time.perf_counter()
     result = campaign_bound(args.dir, params, args.jobs)
@@ -154,8 +153,7 @@ def run_bound_command(args: argparse.Namespace) -> int:
 def run_diagnose_command(args: argparse.Namespace) -> int:
     from cease_sim.campaign.explain import explain_campaign, tally_text
 
-    if not 1 <= args.jobs <= 64:
-        raise ValueError(f"--jobs: must be in [1, 64], got {args.jobs}")
+    _jobs(args.jobs)
     names = None if args.policies is None else set(_policies(args.policies, extra=("oracle",)))
     start = time.perf_counter()
     result = explain_campaign(args.dir, names, args.jobs)

@@ -1,8 +1,15 @@
-"""The ``--policies`` and ``--param`` arguments of the experiment commands."""
+"""The ``--policies``, ``--param`` and ``--jobs`` arguments of the experiment commands."""
 
 from __future__ import annotations
 
 from cease_model.policies import POLICY_NAMES
+
+
+def jobs(n: int) -> int:
+    """``--jobs``: the number of parallel processes, 1 to 64."""
+    if not 1 <= n <= 64:
+        raise ValueError(f"--jobs: must be in [1, 64], got {n}")
+    return n
 
 
 def policies(text: str, extra: tuple[str, ...] = ()) -> list[str]:

@@ -15,9 +15,7 @@ its task as scheduled (no stops for people). A part counts as seen as in the cov
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +26,7 @@ from services.sim_world.rigs import SimRig, sim_rigs
 from services.sim_world.service import scene_shapes
 
 from ..human import PARTS
+from .runner import parallel_map
 
 MARGIN = np.deg2rad(10.0)  # extra angle of the frustum pre-test (a part far outside the view is not rendered)
 SAMPLES = np.linspace(0.0, 1.0, 5)  # points along each capsule's axis for the pre-test
@@ -182,11 +181,7 @@ def campaign_bound(out: Path, params: BoundParams, jobs: int) -> dict[str, Any]:
     report = json.loads(path.read_text())
     scenes, duration = report["scene_list"], float(report["duration_s"])
     args = [(s["seed"], s["file"], duration, params) for s in scenes]
-    if jobs <= 1:
-        bounds = [scene_bound(*a) for a in args]
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            bounds = list(pool.map(scene_bound, *zip(*args, strict=True)))
+    bounds = parallel_map(scene_bound, args, jobs)
     families: dict[str, dict[str, Any]] = {}
     for scene, bound in zip(scenes, bounds, strict=True):
         fam = families.setdefault(scene["family"], {"scenes": 0, **dict.fromkeys(AIMS, 0.0)})

@@ -7,14 +7,13 @@ from __future__ import annotations
 import csv
 import json
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 from cease_model.parts import PARTS, label_part
 
-from .runner import Job
+from .diagnose import diagnose
+from .runner import Job, parallel_map
 
 KINDS = ("contacts", "ssm_violations")  # diagnose's lists of explained incidents, runs.csv's counts of them
 COUNTS = {"contacts": "contacts_moving", "ssm_violations": "ssm_violations"}
@@ -38,12 +37,6 @@ def incident_jobs(out: Path, policies: set[str] | None = None) -> tuple[list[Job
     return jobs, picked
 
 
-def _diagnose(job: Job) -> dict[str, Any]:
-    from .diagnose import diagnose
-
-    return diagnose(job)
-
-
 def tally(runs: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
     """Per policy and kind of incident: how many, their seconds, and how many by mechanism and by part name."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
@@ -64,11 +57,7 @@ def explain_campaign(out: Path, policies: set[str] | None = None, jobs: int = 1)
     """Replay and explain every incident of the campaign in ``out``; ``replayed``: whether each replay found the
     counts ``runs.csv`` holds (not when the code changed since the campaign ran); writes ``out/diagnosis.json``."""
     todo, rows = incident_jobs(out, policies)
-    if jobs <= 1:
-        runs = [_diagnose(j) for j in todo]
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            runs = list(pool.map(_diagnose, todo))
+    runs = parallel_map(diagnose, [(j,) for j in todo], jobs)
     for run, row in zip(runs, rows, strict=True):
         run["replayed"] = all(len(run[k]) == int(row[COUNTS[k]]) for k in KINDS)
     result = {"runs": runs, "tally": tally(runs), "not_replayed": sum(not r["replayed"] for r in runs)}

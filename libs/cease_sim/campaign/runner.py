@@ -163,6 +163,14 @@ def progress_bar(done: int, total: int, started: float) -> str:
     return f"\r  [{bar}] {done}/{total} runs, {elapsed / 60:.1f} min, {eta}"
 
 
+def parallel_map(fn: Callable[..., Any], args: list[tuple], workers: int) -> list[Any]:
+    """``fn(*a)`` for each of ``args``, in order; in ``workers`` spawned processes when more than one."""
+    if workers <= 1 or not args:
+        return [fn(*a) for a in args]
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        return list(pool.map(fn, *zip(*args, strict=True)))
+
+
 def run_all(jobs: list[Job], out: Path, workers: int, show: bool = True) -> list[dict[str, Any]]:
     """Run ``jobs`` (in ``workers`` processes when more than one), writing each result to
     ``out/runs/<seed>-<policy>.json`` as it completes; results in the order of ``jobs``."""

@@ -38,8 +38,7 @@ class SsmTruthMetric:
     radius: dict[int, float]  # per part id
     limbs: tuple[tuple[int, int], ...]
     extents: dict[int, tuple[float, float, float]]
-    violated: list[bool] = field(default_factory=list)  # per joint state
-    limiting: list[int] = field(default_factory=list)  # per joint state: the part id that limits the scale (0: none)
+    limiting: list[int] = field(default_factory=list)  # per joint state: the part id of a violation there (0: none)
     t: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -84,9 +83,12 @@ class SsmTruthMetric:
         self.t.append(t)
         moving = bool(np.abs(qd).max() > MOVING_RAD_S)
         scale, part = self.scale(x, v, np.asarray(msg.body["q"], float), qd) if moving else (1.0, 0)
-        violated = scale < 1.0 - TOLERANCE
-        self.violated.append(violated)
-        self.limiting.append(part if violated else 0)
+        self.limiting.append(part if scale < 1.0 - TOLERANCE else 0)
+
+    @property
+    def violated(self) -> list[bool]:
+        """Per joint state: whether the arm violated the protective separation there."""
+        return [p > 0 for p in self.limiting]
 
     def violations(self) -> list[tuple[float, int, float]]:
         """Each violation: its start time, the part that limited the scale then, its duration (s)."""
