@@ -4,7 +4,7 @@ import pytest
 
 from cease_cli.main import main
 from cease_sim.campaign.runner import cell_overrides
-from cease_sim.campaign.sweep import rank_key, score, training_scenes
+from cease_sim.campaign.sweep import rank_key, score, setting_rows, sweep_line, training_scenes
 
 
 def _run(seed: int, moving: int, segments: int, cov: float, near: int = 0) -> dict:
@@ -16,6 +16,9 @@ def _run(seed: int, moving: int, segments: int, cov: float, near: int = 0) -> di
         "min_separation_m": 0.1 - moving,
         "segments": segments,
         "coverage": {"Avg": cov},
+        "ssm_violations": near,
+        "ssm_violation_s": 0.1 * near,
+        "rest_s": 1.0,
     }
 
 
@@ -44,6 +47,22 @@ def test_score_and_ranking_follow_the_targets():
     assert close["near_misses_moving"] == 2 and close["near_moving_s"] == 0.1
     ranked = sorted([touching, safe_slow, safe, better], key=rank_key)
     assert ranked == [better, safe, safe_slow, touching]
+
+
+def test_each_setting_is_paired_against_the_first_on_the_same_scenes():
+    scenes = [{"seed": s, "family": "front_reach", "task": "sweep"} for s in range(6)]
+    refs = [{"seed": s, "policy": "reference", "segments": 10, "rest_s": 0.5} for s in range(6)]
+    shipped = [_run(s, 0, 5, 0.6, near=1) for s in range(6)]
+    faster = [_run(s, int(s == 0), 6, 0.6) for s in range(6)]  # a segment more everywhere, one scene touched
+    rows = setting_rows(scenes, refs + shipped + faster, [{"x": 0.0}, {"x": 1.0}])
+    first, second = sorted(rows, key=lambda r: r["params"]["x"])
+    assert "paired_vs_first" not in first and first["ssm_violations"] == 6
+    c = second["paired_vs_first"]
+    assert c["productivity"]["diff"] == 0.1 and c["productivity"]["ci95"] == [0.1, 0.1]
+    assert c["scenes_touched_alone"] == [1, 0] and c["ssm_violations"] == [0, 6]
+    assert c["coverage_avg"]["diff"] == 0.0
+    line = sweep_line(second)
+    assert "against the first setting: productivity +0.100 [+0.100, +0.100]" in line and "SSM violations 0" in line
 
 
 def test_overrides_reach_the_coos_parameters_and_the_cell():

@@ -3,7 +3,10 @@ setting of a parameter grid, scored with the campaign's metrics.
 
 Each setting is ranked by the targets in order: fewest contacts with the arm moving, then productivity ≥ 0.8 of
 the no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`); the
-near misses are reported, not ranked (a productive arm brakes near people more often: the metrics module).
+near misses are reported, not ranked (a productive arm brakes near people more often: the metrics module). Every
+setting but the grid's first is also paired scene by scene against the first (:func:`~.paired.paired`: moving
+contacts, productivity, coverage, near misses and SSM violations with 95 % bootstrap intervals and sign tests) — list
+the shipped value first and each row says what changing it did on the same scenes.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from .paired import paired
+from .report import rows as table_rows
 from .runner import REFERENCE, Job, run_all
 from .scenes import EVALUATION_START, FAMILIES, split, write_scene
 
@@ -39,6 +44,8 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
         "touched": int(sum(r["contacts_moving"] > 0 for r in runs)),
         "near_misses_moving": int(sum(r["near_misses_moving"] for r in runs)),
         "near_moving_s": round(float(sum(r["near_moving_s"] for r in runs)), 3),
+        "ssm_violations": int(sum(r["ssm_violations"] for r in runs)),
+        "ssm_violation_s": round(float(sum(r["ssm_violation_s"] for r in runs)), 3),
         "min_separation_m": round(float(min(r["min_separation_m"] for r in runs)), 4),
         "productivity": round(sum(r["segments"] for r in runs) / ref, 4) if ref else None,
         "coverage_avg": round(float(np.mean([r["coverage"]["Avg"] for r in runs])), 4),
@@ -59,12 +66,22 @@ def sweep_campaign(
     scenes = [write_scene(out, s, duration) for s in seeds]
     work = [Job(s["seed"], REFERENCE, s["file"], duration) for s in scenes]
     work += [Job(s["seed"], "cease", s["file"], duration, tuple(sorted(g.items()))) for g in grid for s in scenes]
-    runs = run_all(work, out, jobs, show)
+    return setting_rows(scenes, run_all(work, out, jobs, show), grid)
+
+
+def setting_rows(scenes: list[dict[str, Any]], runs: list[dict[str, Any]], grid: list[dict[str, float]]) -> list[dict]:
+    """Each setting's :func:`score` and, but for the first, its pairing against the first; best first. ``runs``:
+    the references of ``scenes``, then every setting's runs of them, in that order."""
     refs = {r["seed"]: r["segments"] for r in runs[: len(scenes)]}
+    names = [f"setting {k}" for k in range(len(grid))]
+    tagged = runs[: len(scenes)] + [
+        {**r, "policy": names[k]} for k in range(len(grid)) for r in runs[len(scenes) * (k + 1) : len(scenes) * (k + 2)]
+    ]
+    table = table_rows(scenes, tagged, names)
     rows = []
     for k, setting in enumerate(grid):
-        mine = runs[len(scenes) * (k + 1) : len(scenes) * (k + 2)]
-        rows.append({"params": setting, **score(mine, refs)})
+        row = {"params": setting, **score(tagged[len(scenes) * (k + 1) : len(scenes) * (k + 2)], refs)}
+        rows.append(row | ({"paired_vs_first": paired(table, names[k], names[0])} if k else {}))
     return sorted(rows, key=rank_key)
 
 
@@ -72,8 +89,21 @@ def sweep_line(row: dict[str, Any]) -> str:
     """One printed row of a campaign sweep."""
     fam = " ".join(f"{k} {v:.3f}" for k, v in row["families"].items())
     prod = "–" if row["productivity"] is None else f"{row['productivity']:.3f}"
-    return (
+    line = (
         f"{row['params']}: moving contacts {row['contacts_moving']} ({row['touched']} scenes), near misses "
-        f"{row['near_misses_moving']} ({row['near_moving_s']:.2f} s), "
-        f"productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
+        f"{row['near_misses_moving']} ({row['near_moving_s']:.2f} s), SSM violations {row['ssm_violations']} "
+        f"({row['ssm_violation_s']:.2f} s), productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
+    )
+    if "paired_vs_first" not in row:
+        return line
+
+    def f(d: dict[str, Any]) -> str:
+        return f"{d['diff']:+.3f} [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
+
+    c = row["paired_vs_first"]
+    return line + (
+        f"\n      against the first setting: productivity {f(c['productivity'])}, coverage {f(c['coverage_avg'])}; "
+        f"scenes touched alone {c['scenes_touched_alone'][0]} vs {c['scenes_touched_alone'][1]} (p "
+        f"{c['sign_test_p']:.3f}), with SSM violations {c['ssm_violations_scenes_alone'][0]} vs "
+        f"{c['ssm_violations_scenes_alone'][1]} (p {c['ssm_violations_sign_test_p']:.3f})"
     )
