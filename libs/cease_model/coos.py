@@ -4,10 +4,10 @@
 SCEs are rolled out with the OUE law under each candidate's observations; an SCE is validly observed when either
 camera sees it (frustum and no occlusion by the arm). Both rigs are chosen jointly by coordinate ascent on J.
 Issue 15: a look finds a part only with probability ``p_detect`` (the rollout takes the expectation,
-:func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O = p_detect``; with ``fuse_looks`` over every rig
-that sees it, :func:`~cease_model.oue.looks_variance_step`), and a known SCE out of the arm's reach within the horizon
-adds ``ln(1 − w (1 − O)(1 − u))`` to J with ``w`` its :meth:`Coos.revisit` weight (not to the CPE), so every tracked
-part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective."""
+:func:`~cease_model.oue.expected_variance_step`, eq. PoE with ``O = p_detect``), and a known SCE out of the arm's
+reach within the horizon adds ``ln(1 − w (1 − O)(1 − u))`` to J with ``w`` its :meth:`Coos.revisit` weight (not to
+the CPE), so every tracked part is revisited; ``p_detect = 1``, ``revisit_tau = 0`` is the paper's objective.
+"""
 
 from __future__ import annotations
 
@@ -48,7 +48,6 @@ class CoosParams:
     revisit_tau: float = 0.0  # s: revisit weight exp(−t_reach/τ) of parts out of reach in the horizon (0: off)
     rest_bias: float = 0.0  # per rad: J's preference for looking at the planner's rest point where risk ties (0: off)
     rest_tail: float = 0.0  # the rest term's final view held beyond the horizon: × Σ_{j>n} αʲ (0: the horizon only)
-    fuse_looks: bool = False  # every rig seeing a part looks for it (oue.looks_variance_step); off: one look by any
     potentials: PotentialParams = field(default_factory=PotentialParams)
     servo: ServoLimits = field(default_factory=ServoLimits)
 
@@ -233,21 +232,22 @@ class Coos:
         SCEs: certainty 0, removed once observed (DESIGN.md §8.8). ``ln(1 − p̂_c) = Σ_k ln(1 − p̂_k)``
         (independence, §8.4) with each ``p̂_k`` clipped below ``1 − ε``, so clearing one of several certain threats
         still counts. Compiled (:func:`~cease_model.coos_kernels.risk_kernel`: oue.expected_variance_step,
-        sce.chi2_3_cdf, cpe.poe, revisit_weight, log_survival and combine_cpe in one pass per candidate)."""
+        sce.chi2_3_cdf, cpe.poe, cpe.revisit_weight, cpe.log_survival and cpe.combine_cpe in one pass per
+        candidate).
+        """
         observed = np.ascontiguousarray(observed, dtype=bool)
-        return self._risk(observed, np.zeros(observed.shape[1:], np.int8), scene, self._memo(scene))
+        return self._risk(observed, np.zeros(observed.shape[1:], bool), scene, self._memo(scene))
 
     def _memo(self, scene: Scene) -> tuple[np.ndarray, ...]:
         return risk_memo(int((~scene.sces.potential).sum()), self.params.steps)
 
     def _risk(self, vis: np.ndarray, other: np.ndarray, scene: Scene, memo: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`risk` for looks ``vis (B, n, K)`` and ``other (n, K)``, how many other rigs see each SCE (compiled;
-        ``memo`` shares known SCEs' terms within a cycle — with ``fuse_looks`` within this call)."""
+        """:meth:`risk` for observations ``vis (B, n, K) | other (n, K)`` (compiled, one pass per candidate; ``memo``
+        shares known SCEs' terms between the calls of one cycle)."""
         p = self.params
         gamma = p.gamma ** np.arange(1, p.steps + 1)
         args = (scene.sces.potential, scene.lam_x, scene.lam_v, scene.p_orient, scene.l_nominal, scene.l_worst)
-        memo = self._memo(scene) if p.fuse_looks else memo
-        const = (p.p_detect, p.fuse_looks, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
+        const = (p.p_detect, p.dt, p.a_max, p.meas_sigma**2, p.r_p**2, p.eps, gamma, memo)
         return risk_kernel(vis, other, *args, scene.reach, *const)
 
     # -- search -------------------------------------------------------------------------------------------------
@@ -275,10 +275,10 @@ class Coos:
                 if others == seen_with[r]:
                     continue
                 seen_with[r] = others
-                other = np.zeros(vis[r].shape[1:], np.int8)
+                other = np.zeros(vis[r].shape[1:], bool)
                 for o in rigs:
                     if o != r:
-                        other += vis[o][choice[o]]
+                        other |= vis[o][choice[o]]
                 risk, cpe = self._risk(vis[r], other, scene, memo)
                 total = risk + smooth[r] + sum(smooth[o][choice[o]] for o in rigs if o != r)
                 evaluated += len(total)

@@ -152,7 +152,6 @@ def risk_kernel(
     l_worst,
     reach,
     p_detect,
-    fuse,
     dt,
     a_max,
     meas_var,
@@ -161,18 +160,16 @@ def risk_kernel(
     gamma,
     memo,
 ):  # pragma: no cover - compiled
-    """Coos.risk for observations ``vis (B, n, K)`` with ``other (n, K)`` the other rigs' looks (how many see each
-    SCE; with ``fuse`` each look counts, oue.looks_variance_step, else one look by any): per candidate
-    ``Σ_j γʲ Σ_k ln(1 − p̂_k^j)`` and the combined CPE ``(B, n)``. Known SCEs: oue.expected_variance_step
-    (oue.variance_bound_step when ``p_detect`` is 1), certainty sce.chi2_3_cdf × the orientation factor, cpe.poe
-    with ``O = p_detect`` where seen (its expectation over the detector); potential SCEs: cpe.poe with certainty 0
-    until first observed, then 0; cpe.log_survival. ``reach (K,)``: cpe.revisit_weight of SCEs that touch no link
-    in the horizon, their revisit term in J (not in the CPE).
+    """Coos.risk for observations ``vis (B, n, K) | other (n, K)``: per candidate ``Σ_j γʲ Σ_k ln(1 − p̂_k^j)`` and
+    the combined CPE ``(B, n)``. Known SCEs: oue.expected_variance_step (oue.variance_bound_step when
+    ``p_detect`` is 1), certainty sce.chi2_3_cdf × the orientation factor, cpe.poe with ``O = p_detect`` where
+    seen (its expectation over the detector); potential SCEs: cpe.poe with certainty 0 until first observed, then 0;
+    cpe.log_survival. ``reach (K,)``: cpe.revisit_weight of SCEs that touch no link in the horizon, their revisit
+    term in J (not in the CPE).
 
     A known SCE's term at step ``j`` depends only on whether it was observed at steps ``1..j``: ``memo`` (see
     :func:`risk_memo`) keeps ``ln(1 − p̂)`` and ``1 − p̂`` per SCE and observation prefix (a node of the binary tree
-    of prefixes), so candidates and rounds of one cycle that share a prefix share its certainty; with ``fuse`` the
-    prefix is of ``vis`` alone, ``other`` fixed: one memo per call."""
+    of prefixes), so candidates and rounds of one cycle that share a prefix share its certainty."""
     b, n, k = vis.shape
     filled, memo_log, memo_surv = memo
     use_memo = filled.shape[1] >= 2 ** (n + 1)
@@ -197,24 +194,12 @@ def risk_kernel(
             q += 1
             lam_x, lam_v, node = lam_x0[i], lam_v0[i], 1
             for j in range(n):
-                m = (1 if vis[c, j, i] else 0) + other[j, i]
-                if not fuse and m > 1:
-                    m = 1
-                o = m > 0
-                if m <= 1:
-                    of = p_detect if o else 0.0
-                    fused = lam_x * meas_var / (lam_x + meas_var)
-                    lam_x = of * fused + (1.0 - of) * (lam_x + dt**2 * lam_v)
-                    lam_v = lam_v + (1.0 - of) * grow_v
-                else:  # oue.looks_variance_step: k of m looks find it, binomially
-                    lost = 1.0 - p_detect
-                    miss, coef = lost**m, 1.0
-                    fused = miss * (lam_x + dt**2 * lam_v)
-                    for f in range(1, m + 1):
-                        coef = coef * (m - f + 1) / f
-                        fused += coef * p_detect**f * lost ** (m - f) * lam_x * meas_var / (f * lam_x + meas_var)
-                    of, lam_x, lam_v = 1.0 - miss, fused, lam_v + miss * grow_v
-                node = 2 * node + (1 if (vis[c, j, i] if fuse else o) else 0)
+                o = vis[c, j, i] or other[j, i]
+                of = p_detect if o else 0.0
+                fused = lam_x * meas_var / (lam_x + meas_var)
+                lam_x = of * fused + (1.0 - of) * (lam_x + dt**2 * lam_v)
+                lam_v = lam_v + (1.0 - of) * grow_v
+                node = 2 * node + (1 if o else 0)
                 if not use_memo or not filled[q, node]:
                     ln, lw = 1.0 if l_nom[j, i] else 0.0, 1.0 if l_worst[j, i] else 0.0
                     u = _chi2_3_cdf(r_p2 / lam_x) * (p_orient[1, i] if o else p_orient[0, i])

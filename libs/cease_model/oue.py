@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.special import comb
 
 from .checks import as_finite, check_positive, check_spd
 from .geometry import rodrigues_rotate
@@ -120,21 +119,3 @@ def expected_variance_step(
     d = np.asarray(detect, dtype=float)
     fused_x = lam_x * meas_var / (lam_x + meas_var)
     return d * fused_x + (1.0 - d) * (lam_x + t**2 * lam_v), lam_v + (1.0 - d) * t**2 * a_max**2
-
-
-def looks_variance_step(
-    lam_x: np.ndarray, lam_v: np.ndarray, t: float, looks: np.ndarray, p_detect: float, a_max: float, meas_var: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`expected_variance_step` for ``looks`` rigs seeing a part at once, each finding it with ``p_detect``
-    independently: the bounds' expectation over how many found it (``k`` of ``m``, binomial; ``k`` measurements of
-    variance σ² fuse to ``λ σ² / (k λ + σ²)``), and the chance at least one did, ``1 − (1 − p_detect)^m`` (eq. PoE's
-    ``O``). One look is :func:`expected_variance_step` with ``detect = p_detect``; returns ``(λ_x', λ_v', O)``."""
-    m = np.asarray(looks, dtype=int)
-    q = 1.0 - p_detect
-    lam_x_new = np.zeros(np.broadcast(lam_x, m).shape)
-    for k in range(int(m.max(initial=0)) + 1):
-        weight = np.where(k <= m, comb(m, k) * p_detect**k * q ** np.maximum(m - k, 0), 0.0)
-        fused = lam_x + t**2 * lam_v if k == 0 else lam_x * meas_var / (k * lam_x + meas_var)
-        lam_x_new = lam_x_new + weight * fused
-    missed = q**m
-    return lam_x_new, lam_v + missed * t**2 * a_max**2, 1.0 - missed
