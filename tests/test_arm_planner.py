@@ -199,3 +199,19 @@ def test_a_planner_whose_ids_fall_behind_what_the_driver_follows_takes_up_from_t
     bus.run_until(4.0)
     assert driver.trajectory_id > 10**9
     np.testing.assert_allclose(driver.q, GOAL, atol=0.02)
+
+
+def test_an_arm_at_rest_off_the_trajectory_on_the_drivers_brake_is_planned_from_where_it_is():
+    """Scene 1674 (training): a protective stop's brake frozen part way by SSM's zero scale, the stop released — the
+    driver's status says braking, its trajectory still ours, the arm at rest 0.08 rad off it. A replan then braked
+    along our trajectory from where the arm is not, and the driver refused it; now it plans from the arm."""
+    _, planner, _ = _run(None, 1.5)  # on the sweep, its trajectory ours
+    now = planner.now()
+    off = planner.trajectory(now)[0] + np.array([0.08, 0, 0, 0, 0, 0])
+    planner.q, planner.qd = off, np.zeros(6)
+    planner.published_at = now - 1.0
+    for mode, holding in (("follow", False), ("braking", True), ("holding", True)):
+        planner.driver = {"trajectory_id": planner.body["id"], "mode": mode, "refused_id": 0}
+        assert planner.driver_holding(now) == holding, mode
+    planner.q = planner.trajectory(now)[0]  # on it: nothing to plan from elsewhere
+    assert not planner.driver_holding(now)

@@ -224,8 +224,8 @@ class ArmPlanner:
 
     def driver_holding(self, now: float) -> bool:
         """The arm rests away from where our trajectory has it now: the driver refused our trajectory (its status
-        names the id and why), follows another one, or a protective stop braked it (then plan again from where the
-        arm is)."""
+        names the id and why), follows another one, or braked off it — a protective stop's brake, ended or frozen
+        part way by SSM's zero speed scale (then plan again from where the arm is)."""
         d = self.driver
         if d is None or self.body is None or np.abs(self.qd).max() > 1e-3:
             return False  # no status yet, or still moving: wait for rest
@@ -233,7 +233,7 @@ class ArmPlanner:
         refused = d.get("refused_id") == mine
         if not refused and d["trajectory_id"] != mine and now - self.published_at <= 0.3:
             return False  # its answer to our newest trajectory may still be on the way
-        off = refused or d["trajectory_id"] != mine or d["mode"] == "holding"
+        off = refused or d["trajectory_id"] != mine or d["mode"] != "follow"
         return off and float(np.max(np.abs(self.q - self.trajectory(now)[0]))) > self.p.goal_tolerance
 
     def check(self) -> None:
