@@ -78,3 +78,18 @@ def test_a_trajectory_starting_off_the_arm_is_joined_within_half_the_limits():
     assert late.t0 == pytest.approx(6e4) and len(late.q) < 60
     np.testing.assert_allclose(late(6e4)[0], gap)
     np.testing.assert_allclose(late.goal, np.zeros(6))
+
+
+def test_a_brake_from_a_crawl_at_a_trajectorys_end_stays_at_its_end():
+    """Training scene 1666: the planner braked along a segment 3 ms before its end, the arm crawling at its last
+    sample's speed — the brake's T far below a step, and τ − τ²/2T at the step's end ran 1.7 s of path time back,
+    to the segment's start (1 rad away; the driver refused it). Never back along the path, never past T / 2."""
+    seg = min_jerk_segment(np.full(6, 0.559), np.full(6, -0.45), 1.6924, LIMITS, t0=8.51)
+    t = seg.end - 0.0026
+    brake = brake_along(seg, t, LIMITS)
+    np.testing.assert_allclose(brake.q[0], seg(t)[0])
+    assert np.abs(brake.goal - seg.goal).max() <= np.abs(seg(t)[0] - seg.goal).max() + 1e-12
+    line = SampledTrajectory(0.0, 0.01, np.linspace(0, 1, 201)[:, None] * np.ones(6))
+    for speed_at in (0.5, 0.503, 0.517):
+        q = brake_along(line, speed_at, LIMITS).q[:, 0]
+        assert np.all(np.diff(q) >= -1e-12)  # forward only

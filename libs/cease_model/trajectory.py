@@ -201,9 +201,9 @@ def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> Sampl
         spare = np.maximum(limits.acceleration - qdd, 0.25 * limits.acceleration)
         brake = float(np.max(qd / spare))
     n = max(int(np.ceil(brake / traj.dt)), 1)
-    tau = np.arange(n + 1) * traj.dt
-    travelled = tau - 0.5 * tau**2 / brake  # path time covered at speed 1 − τ/T
-    q = traj(t + np.minimum(travelled, 0.5 * brake))
+    tau = np.minimum(np.arange(n + 1) * traj.dt, brake)  # the last step ends at T, where the path speed reaches 0
+    travelled = tau - 0.5 * tau**2 / brake  # path time covered at speed 1 − τ/T, at most T / 2
+    q = traj(t + travelled)
     return SampledTrajectory(t, traj.dt, q)
 
 
