@@ -5,6 +5,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -20,6 +21,11 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert data["scenes"] == 1 and data["split"] == "evaluation" and data["duration_s"] == 2.0
     assert data["cell"]["ssm"]["directed"] and data["cell"]["coos"]["a_max"] == 2.0  # what the cell ran with
     assert data["cell"]["octree_decay_s"] == 3.0
+    assert data["elapsed_s"] > 0.0
+    root = Path(__file__).resolve().parents[1]
+    if (root / ".git").exists():  # the code it ran: this checkout's commit
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert data["code"]["commit"] == head.strip() and isinstance(data["code"]["dirty"], bool)
     services = data["cell"]  # … and what the tracker, the planner, the driver and its watchdog ran with
     assert services["tracker"]["relabel_after"] == 5 and services["tracker"]["max_latency"] == 0.0
     assert services["arm_planner"]["planner"]["sce_padding"] == 0.15 and services["arm_planner"]["cpe_threshold"] == 0.5

@@ -8,10 +8,11 @@ measured, :mod:`.report` and :mod:`.plots` write ``campaign.json``, the CSV file
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import Any
 
-from .runner import REFERENCE, Job, cell_overrides, run_all, services_params
+from .runner import REFERENCE, Job, cell_overrides, run_all, services_params, source_revision
 from .scenes import split, write_scene
 
 
@@ -37,6 +38,7 @@ def run_campaign(
 
     seeds = range(seed, seed + n)
     info = {"seeds": [seeds.start, seeds[-1]], "split": split(seeds), "duration_s": duration, "jobs": jobs}
+    info["code"] = source_revision()
     cell = {"coos": asdict(DEFAULT_COOS), "ssm": asdict(CAMPAIGN_SSM), "octree_decay_s": OctreeParams().decay_s}
     if params:
         cell_overrides(params)  # an unknown name fails before any run
@@ -49,7 +51,9 @@ def run_campaign(
         for p in (REFERENCE, *policies)
     ]
     info["cell"] = cell | services_params(work[1])  # what the cell ran with, reported with the result
+    started = time.perf_counter()
     runs = run_all(work, out, jobs, show)
+    info["elapsed_s"] = round(time.perf_counter() - started, 1)  # the runs, in ``jobs`` processes
     result, table = report.build(scenes, runs, policies, info, out)
     wall = sum(r["wall_s"] for r in runs)
     result["cpu_s_per_scene"] = round(wall / n, 1)

@@ -154,6 +154,23 @@ def run_job(job: Job) -> dict[str, Any]:
     return {"seed": job.seed, "policy": job.policy, **summary, "wall_s": round(time.perf_counter() - start, 2)}
 
 
+def source_revision() -> dict[str, Any] | None:
+    """The git commit of the source tree this code runs from and whether it has uncommitted changes (campaign.json's
+    ``code``, so a result names the code it came from); ``None`` outside a git checkout."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[3]
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=True).stdout
+
+    try:
+        commit, changes = git("rev-parse", "HEAD").strip(), git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return {"commit": commit, "dirty": bool(changes.strip())}
+
+
 def progress_bar(done: int, total: int, started: float) -> str:
     """``[#####.....] done/total runs, elapsed, estimated time left``."""
     elapsed = time.perf_counter() - started
