@@ -215,3 +215,20 @@ def test_an_arm_at_rest_off_the_trajectory_on_the_drivers_brake_is_planned_from_
         assert planner.driver_holding(now) == holding, mode
     planner.q = planner.trajectory(now)[0]  # on it: nothing to plan from elsewhere
     assert not planner.driver_holding(now)
+
+
+def test_a_path_that_cannot_be_timed_is_no_path_the_arm_stops_before_the_obstacle(monkeypatch):
+    """Before, TOPP-RA's failure escaped the planner's check (counted as a rejected timer message): nothing was
+    published and the arm went on along its blocked trajectory. Now it is no path: the brake, retried."""
+    import cease_model.planning as planning
+
+    def untimable(*args, **kwargs):
+        raise ValueError("path: TOPP-RA found no time parameterisation within the limits")
+
+    monkeypatch.setattr(planning, "time_parameterize", untimable)
+    obstacle = _blob(ARM.tcp_positions(0.5 * (START + GOAL))[0])
+    log, planner, _ = _run(obstacle, 5.0)
+    assert planner.counts["no_path"] >= 1 and "stop" in [k for _, k in log.kinds]
+    assert planner.node.status.rejected.get("handler", 0) == 0
+    assert not _touches(obstacle, [q for _, q, _ in log.q])
+    assert np.abs(log.q[-1][2]).max() < 1e-6  # at rest

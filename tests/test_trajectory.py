@@ -93,3 +93,16 @@ def test_a_brake_from_a_crawl_at_a_trajectorys_end_stays_at_its_end():
     for speed_at in (0.5, 0.503, 0.517):
         q = brake_along(line, speed_at, LIMITS).q[:, 0]
         assert np.all(np.diff(q) >= -1e-12)  # forward only
+
+
+def test_a_vanishing_path_is_timed_as_a_minimum_jerk_step():
+    """Evaluation scene 14467 (TCP): a replan from 2 nrad short of the goal — TOPP-RA found the spline over it not
+    controllable, the planner's check failed nine times running. Now a step from end to end within the limits."""
+    path = np.array(
+        [[0.6397999999996709, 0.9748999998122141, -0.9957000012730601, 0.02080000146084628, -1.5700000000000003, 0.0],
+         [0.6398, 0.9749, -0.9957, 0.0208, -1.57, 0.0]]
+    )  # fmt: skip
+    traj = time_parameterize(path, LIMITS, 3.0)
+    np.testing.assert_array_equal(traj.q[0], path[0])
+    np.testing.assert_array_equal(traj.goal, path[1])
+    assert traj.t0 == 3.0 and within_limits(traj, LIMITS)

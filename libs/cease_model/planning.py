@@ -246,10 +246,17 @@ def path_motion(
     """A planned path from ``start`` (at rest) to ``goal``, time-parameterised from ``t0`` and checked again at
     every fifth sample (the smoothed motion may cut a corner of the path); ``None`` if either fails."""
     path = plan_path(scene, start, goal)
-    if path is None:
+    motion = None if path is None else timed_path(path, limits, t0, dt)
+    return None if motion is None or scene.first_collision(motion.q[::5]) >= 0 else motion
+
+
+def timed_path(path: np.ndarray, limits: JointLimits, t0: float, dt: float = 0.01) -> SampledTrajectory | None:
+    """:func:`~cease_model.trajectory.time_parameterize`, or ``None`` where TOPP-RA finds no parameterisation: a
+    path the arm cannot be timed along is no path (the planner brakes and tries again)."""
+    try:
+        return time_parameterize(path, limits, t0, dt)
+    except ValueError:
         return None
-    motion = time_parameterize(path, limits, t0, dt)
-    return None if scene.first_collision(motion.q[::5]) >= 0 else motion
 
 
 def drop_known_points(

@@ -158,6 +158,7 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
 # TOPP-RA meets its constraints at its grid points; between them the spline's curvature can push the sampled speed
 # or acceleration a few percent over, so it is given this share of the limits
 TOPP_LIMIT_SHARE = 0.9
+TOPP_MIN_ARC = 1e-3  # rad: a shorter path is a minimum-jerk step (TOPP-RA's spline is ill-conditioned over it)
 
 
 def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: float = 0.01) -> SampledTrajectory:
@@ -170,6 +171,8 @@ def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: floa
     dense, arc = dense[keep], arc[keep]
     if len(dense) < 2:
         return hold(path[-1], t0, dt)
+    if arc[-1] < TOPP_MIN_ARC:  # e.g. a replan from just short of the goal (evaluation scene 14467)
+        return min_jerk_segment(dense[0], dense[-1], 0.0, limits, t0, dt)
     toppra = load_toppra()
     spline = toppra.SplineInterpolator(arc, dense)
     v_max, a_max = TOPP_LIMIT_SHARE * limits.velocity, TOPP_LIMIT_SHARE * limits.acceleration

@@ -22,7 +22,7 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.octree import OctreeParams
-from cease_model.planning import PlannerParams, path_motion, reseed, retreat_path
+from cease_model.planning import PlannerParams, path_motion, reseed, retreat_path, timed_path
 from cease_model.trajectory import (
     JointLimits,
     SampledTrajectory,
@@ -30,7 +30,6 @@ from cease_model.trajectory import (
     hold,
     load_toppra,
     min_jerk_segment,
-    time_parameterize,
 )
 from cease_runtime.bus import Message, Node, QoS
 
@@ -181,8 +180,9 @@ class ArmPlanner:
             brake = brake_along(self.trajectory, now, self.p.limits)
         if brake.end <= now + 1e-9 and self.scene.collides_one(brake.goal):
             back = retreat_path(self.scene, np.array([*self.driven, brake.goal]))
-            if back is not None:  # stopped too close to plan: back out along the way it came first
-                brake = brake.then(time_parameterize(back, self.p.limits, brake.end, self.p.dt))
+            timed = None if back is None else timed_path(back, self.p.limits, brake.end, self.p.dt)
+            if timed is not None:  # stopped too close to plan: back out along the way it came first
+                brake = brake.then(timed)
                 self.counts["retreats"] += 1
         ends = np.stack([brake.goal, goal])
         tight = bool(self.scene.collides(ends).any() and not self.tight_scene.collides(ends).any())
