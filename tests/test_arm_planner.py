@@ -232,3 +232,18 @@ def test_a_path_that_cannot_be_timed_is_no_path_the_arm_stops_before_the_obstacl
     assert planner.node.status.rejected.get("handler", 0) == 0
     assert not _touches(obstacle, [q for _, q, _ in log.q])
     assert np.abs(log.q[-1][2]).max() < 1e-6  # at rest
+
+
+def test_while_the_drivers_own_brake_moves_the_arm_the_planner_waits_for_it():
+    """Evaluation scene 14488 (fixed cameras): the driver braking for a released protective stop, the arm still
+    moving on its brake, the CPE high — the planner braked along its own trajectory, 0.08 rad from the arm, and the
+    driver refused it. It waits for the arm to rest now (then plans from there), and replans as before when the
+    driver follows it."""
+    for mode, replans in (("braking", False), ("follow", True)):
+        _, planner, _ = _run(None, 1.5)  # on the sweep, the arm moving
+        assert np.abs(planner.qd).max() > 1e-3
+        planner.driver = {"trajectory_id": planner.body["id"], "mode": mode, "refused_id": 0, "stopped_by": {}}
+        planner.cpe, planner.last_cpe_replan = 1.0, -np.inf  # the tracker's CPE of the plan above the threshold
+        before = planner.body["id"]
+        planner._check()
+        assert (planner.body["id"] != before) == replans, mode

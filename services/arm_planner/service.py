@@ -289,6 +289,8 @@ class ArmPlanner:
                 self.retry_at = self.node.now() + self.p.retry_s
                 self.replan(now, "retry")
             return
+        if self.driver is not None and self.driver["mode"] == "braking":
+            return  # the driver's own brake is in charge, off our trajectory: plan from where it stops the arm
         why = self.blocked(now)
         if why:
             self.last_blocked = why
