@@ -11,8 +11,17 @@ import pytest
 
 from cease_cli import campaign as campaign_cli
 from cease_sim.campaign import run_campaign
-from cease_sim.campaign.runner import Job, services_params
+from cease_sim.campaign.runner import Job, rejected_by_service, services_params
 from services.arm_driver.watchdog import HOLDS
+
+
+def test_what_the_services_rejected_is_counted_per_service():
+    status = {
+        "arm_driver/main": {"rejected_total": 2, "rejected": {"handler": 2}},
+        "tracker/main": {"rejected_total": 0, "rejected": {}},
+        "arm_planner/main": {"rejected_total": 1, "rejected": {"handler": 1}},
+    }
+    assert rejected_by_service(status) == {"arm_driver/main": 2, "arm_planner/main": 1}
 
 
 def test_a_tiny_campaign_writes_its_report(tmp_path):
@@ -31,6 +40,7 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert services["arm_planner"]["planner"]["sce_padding"] == 0.15 and services["arm_planner"]["cpe_threshold"] == 0.5
     assert services["arm_driver"]["watchdog"]["resume_after"] == 0.5 and services["arm_driver"]["control_hz"] == 100
     p = data["policies"]["static"]
+    assert isinstance(p["rejected_messages"], int) and p["runs_with_rejected"] <= 1  # what the services refused
     assert isinstance(p["contacts_moving"], int) and isinstance(p["contacts_stopped"], int)
     assert isinstance(p["contact_moving_s"], float) and len(p["min_separation_m"]) == 1
     assert 0.0 <= p["coverage_avg"] <= 1.0 and (p["productivity"] is None or p["productivity"] >= 0.0)

@@ -21,7 +21,7 @@ ROW_FIELDS = [
     *("seed", "family", "task", "policy", "contacts_moving", "contact_moving_s", "contacts_stopped"),
     *("contact_stopped_s", "first_contact_s", "min_separation_m", "stopped_s", "held_s", "segments"),
     *("reference_segments", "productivity", "coverage_avg", "replans", "stops", "near_misses_moving"),
-    *("near_moving_s", "ssm_violations", "ssm_violation_s", "wall_s"),
+    *("near_moving_s", "ssm_violations", "ssm_violation_s", "rejected_total", "wall_s"),
 ]
 
 
@@ -85,6 +85,8 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
             p: round(float(np.mean([r["coverage"][p] for r in runs])), 4) for p in runs[0]["coverage"] if p != "Avg"
         },
         "replans_per_scene": round(float(np.mean([r["replans"] for r in table])), 2),
+        "rejected_messages": int(sum(r.get("rejected_total", 0) for r in runs)),  # by the services, all runs
+        "runs_with_rejected": int(sum(r.get("rejected_total", 0) > 0 for r in runs)),
         "calibration": reliability(pairs),
         "brier": round(float(np.mean((pairs[:, 0] - pairs[:, 1]) ** 2)), 4) if len(pairs) else None,
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,

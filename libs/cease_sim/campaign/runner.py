@@ -145,13 +145,21 @@ def run_job(job: Job) -> dict[str, Any]:
         observers["track_truth"] = lambda node: TrackCalibration(node, scenario, n_parts)
     start = time.perf_counter()
     run = run_lockstep(cell, job.duration, observers)
+    rejected = rejected_by_service(run.status)
     o = run.observers
     if reference:
         summary = o["progress"].summary()
     else:
         summary = {**run_summary(o["contact"], o["coverage"], o["progress"]), **o["ssm_truth"].summary()}
         summary |= o["track_truth"].summary()
+    summary |= {"rejected": rejected, "rejected_total": sum(rejected.values())}
     return {"seed": job.seed, "policy": job.policy, **summary, "wall_s": round(time.perf_counter() - start, 2)}
+
+
+def rejected_by_service(status: dict[str, dict]) -> dict[str, int]:
+    """What each service of a run rejected — malformed input, a handler that failed (a planner's check, a refused
+    trajectory) — for those that rejected any: a fault the run's metrics would not show otherwise."""
+    return {name: int(s["rejected_total"]) for name, s in status.items() if s.get("rejected_total")}
 
 
 def source_revision() -> dict[str, Any] | None:
