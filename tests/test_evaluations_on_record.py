@@ -61,3 +61,14 @@ def test_ranges_of_different_cells_are_not_pooled(tmp_path):
     for other in groups[1:]:
         with pytest.raises(ValueError, match=r"^cell\."):  # the field that differs, named
             _compare([groups[0][0], other[0]], tmp_path)
+
+
+def test_pooling_ranges_that_ran_different_code_says_so(tmp_path, capsys):
+    """14400 is the first kept range whose campaign.json names its commit; 14300 ran the same parameters with the
+    code before the braking fixes — they pool (one cell), and the command says the code was not one."""
+    result = _compare([KEPT / "14300", KEPT / "14400"], tmp_path)
+    assert result["scenes"] == 200
+    printed = capsys.readouterr().out
+    assert "note: the campaigns ran different code (14300 not recorded, 14400 272d3f7a)" in printed
+    _compare([KEPT / "14400"], tmp_path)
+    assert "different code" not in capsys.readouterr().out

@@ -129,10 +129,14 @@ def run_compare_command(args: argparse.Namespace) -> int:
     n = len({r["seed"] for r in table})
     ignored = f"; cell fields ignored: {', '.join(ignore)}" if ignore else ""
     print(f"{n} scenes from {len(campaigns)} campaign(s){ignored}")
+    code = {d: (info.get("code") or {}).get("commit") for d, info, _ in campaigns}
+    if len(set(code.values())) > 1:  # pooled by their cell's parameters; say so when the code was not one
+        named = ", ".join(f"{Path(d).name} {c[:8] if c else 'not recorded'}" for d, c in code.items())
+        print(f"note: the campaigns ran different code ({named}) — the same parameters, pooled as one cell")
     print(paired.text(result, args.policy))
     if args.out is not None:
         args.out.write_text(
-            json.dumps({"scenes": n, "dirs": [str(d) for d in args.dirs], args.policy: result}, indent=1)
+            json.dumps({"scenes": n, "dirs": [str(d) for d in args.dirs], "code": code, args.policy: result}, indent=1)
         )
         print(f"wrote {args.out}")
     return 0
