@@ -105,12 +105,14 @@ def comparisons(table: list[Row], policy: str = "cease") -> dict[str, dict[str, 
     return {other: paired(table, policy, other) for other in names if other != policy}
 
 
+def interval(d: dict[str, Any], digits: int = 3) -> str:
+    """A paired difference and its interval as text: ``+0.012 [+0.001, +0.024]``."""
+    return f"{d['diff']:+.{digits}f} [{d['ci95'][0]:+.{digits}f}, {d['ci95'][1]:+.{digits}f}]"
+
+
 def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
     """The paired differences as lines of text, one per baseline."""
-
-    def f(d: dict[str, Any], digits: int = 3) -> str:
-        return f"{d['diff']:+.{digits}f} [{d['ci95'][0]:+.{digits}f}, {d['ci95'][1]:+.{digits}f}]"
-
+    f = interval
     lines = [f"{policy} − baseline, paired on the same scenes (95 % bootstrap intervals):"]
     for other, c in comparisons_.items():
         worst = min(c["coverage_avg_by_family"].items(), key=lambda kv: kv[1]["diff"])

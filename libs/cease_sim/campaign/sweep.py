@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .paired import paired
+from .paired import interval, paired
 from .report import rows as table_rows
 from .runner import REFERENCE, Job, run_all
 from .scenes import EVALUATION_START, FAMILIES, split, write_scene
@@ -72,15 +72,14 @@ def sweep_campaign(
 def setting_rows(scenes: list[dict[str, Any]], runs: list[dict[str, Any]], grid: list[dict[str, float]]) -> list[dict]:
     """Each setting's :func:`score` and, but for the first, its pairing against the first; best first. ``runs``:
     the references of ``scenes``, then every setting's runs of them, in that order."""
-    refs = {r["seed"]: r["segments"] for r in runs[: len(scenes)]}
+    n = len(scenes)
+    refs = {r["seed"]: r["segments"] for r in runs[:n]}
     names = [f"setting {k}" for k in range(len(grid))]
-    tagged = runs[: len(scenes)] + [
-        {**r, "policy": names[k]} for k in range(len(grid)) for r in runs[len(scenes) * (k + 1) : len(scenes) * (k + 2)]
-    ]
-    table = table_rows(scenes, tagged, names)
+    mine = [[{**r, "policy": names[k]} for r in runs[n * (k + 1) : n * (k + 2)]] for k in range(len(grid))]
+    table = table_rows(scenes, runs[:n] + [r for setting in mine for r in setting], names)
     rows = []
     for k, setting in enumerate(grid):
-        row = {"params": setting, **score(tagged[len(scenes) * (k + 1) : len(scenes) * (k + 2)], refs)}
+        row = {"params": setting, **score(mine[k], refs)}
         rows.append(row | ({"paired_vs_first": paired(table, names[k], names[0])} if k else {}))
     return sorted(rows, key=rank_key)
 
@@ -96,13 +95,10 @@ def sweep_line(row: dict[str, Any]) -> str:
     )
     if "paired_vs_first" not in row:
         return line
-
-    def f(d: dict[str, Any]) -> str:
-        return f"{d['diff']:+.3f} [{d['ci95'][0]:+.3f}, {d['ci95'][1]:+.3f}]"
-
     c = row["paired_vs_first"]
     return line + (
-        f"\n      against the first setting: productivity {f(c['productivity'])}, coverage {f(c['coverage_avg'])}; "
+        f"\n      against the first setting: productivity {interval(c['productivity'])}, coverage "
+        f"{interval(c['coverage_avg'])}; "
         f"scenes touched alone {c['scenes_touched_alone'][0]} vs {c['scenes_touched_alone'][1]} (p "
         f"{c['sign_test_p']:.3f}), with SSM violations {c['ssm_violations_scenes_alone'][0]} vs "
         f"{c['ssm_violations_scenes_alone'][1]} (p {c['ssm_violations_sign_test_p']:.3f})"
