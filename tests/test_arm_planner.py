@@ -213,8 +213,24 @@ def test_an_arm_at_rest_off_the_trajectory_on_the_drivers_brake_is_planned_from_
     for mode, holding in (("follow", False), ("braking", True), ("holding", True)):
         planner.driver = {"trajectory_id": planner.body["id"], "mode": mode, "refused_id": 0}
         assert planner.driver_holding(now) == holding, mode
-    planner.q = planner.trajectory(now)[0]  # on it: nothing to plan from elsewhere
-    assert not planner.driver_holding(now)
+
+
+def test_an_arm_at_rest_on_a_trajectory_the_driver_no_longer_follows_is_planned_from_rest():
+    """Evaluation scene 14549 (the static install): the driver's brake for a protective stop ended on our trajectory
+    where ours moves at 1.1 rad/s, the stop released, the driver holding. The planner, taking the arm for one on its
+    trajectory, found it blocked and braked along it — from its speed there, 0.29 rad/s (× the speed scale) off the
+    arm at rest — and the driver refused that. Now it plans from the arm, at rest."""
+    _, planner, _ = _run(None, 1.5)  # on the sweep
+    now = planner.now()
+    assert np.abs(planner.trajectory.velocity(now)).max() > 0.5  # ours moves here
+    planner.q, planner.qd, planner.published_at = planner.trajectory(now)[0], np.zeros(6), now - 1.0
+    planner.driver = {"trajectory_id": planner.body["id"], "mode": "holding", "refused_id": 0, "stopped_by": ""}
+    planner.cpe, planner.last_cpe_replan, planner.retry_at = 1.0, -np.inf, -np.inf  # the CPE high: a replan
+    before = planner.body["id"]
+    planner._check()
+    assert planner.body["id"] != before
+    np.testing.assert_allclose(planner.trajectory(now)[0], planner.q, atol=1e-9)
+    assert np.abs(planner.trajectory.velocity(now)).max() < 0.05  # from rest: its first 10 ms step (was ours' > 0.5)
 
 
 def test_a_path_that_cannot_be_timed_is_no_path_the_arm_stops_before_the_obstacle(monkeypatch):

@@ -223,9 +223,10 @@ class ArmPlanner:
             self.executor.shutdown(wait=True, cancel_futures=True)
 
     def driver_holding(self, now: float) -> bool:
-        """The arm rests away from where our trajectory has it now: the driver refused our trajectory (its status
-        names the id and why), follows another one, or braked off it — a protective stop's brake, ended or frozen
-        part way by SSM's zero speed scale (then plan again from where the arm is)."""
+        """The arm rests and the driver does not follow our trajectory: it refused it (its status names the id and
+        why), follows another one, or braked off it — a protective stop's brake, ended or frozen part way by SSM's
+        zero speed scale. Then plan again from where the arm is, at rest, even where it stopped on our trajectory:
+        a brake along ours would start at ours' speed there (evaluation scene 14549), and nothing else moves it."""
         d = self.driver
         if d is None or self.body is None or np.abs(self.qd).max() > 1e-3:
             return False  # no status yet, or still moving: wait for rest
@@ -233,8 +234,7 @@ class ArmPlanner:
         refused = d.get("refused_id") == mine
         if not refused and d["trajectory_id"] != mine and now - self.published_at <= 0.3:
             return False  # its answer to our newest trajectory may still be on the way
-        off = refused or d["trajectory_id"] != mine or d["mode"] != "follow"
-        return off and float(np.max(np.abs(self.q - self.trajectory(now)[0]))) > self.p.goal_tolerance
+        return refused or d["trajectory_id"] != mine or d["mode"] != "follow"
 
     def check(self) -> None:
         """The periodic check, after the planner's status (a heartbeat the arm driver's watchdog listens to: sent
