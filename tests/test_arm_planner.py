@@ -75,6 +75,16 @@ def _run(obstacle: np.ndarray | None, until: float, stop_at: float | None = None
     return log, planner, driver
 
 
+def _check_with_cpe_high(planner: ArmPlanner, mode: str) -> bool:
+    """One planner check with the driver's status saying ``mode`` on our trajectory and the tracker's CPE of the plan
+    above the threshold; whether it published a new trajectory."""
+    planner.driver = {"trajectory_id": planner.body["id"], "mode": mode, "refused_id": 0, "stopped_by": ""}
+    planner.cpe, planner.last_cpe_replan = 1.0, -np.inf
+    before = planner.body["id"]
+    planner._check()
+    return planner.body["id"] != before
+
+
 def _touches(obstacle, qs):
     m = OccupancyMap()
     m.insert(CAMERA, obstacle, 0.0)
@@ -224,11 +234,8 @@ def test_an_arm_at_rest_on_a_trajectory_the_driver_no_longer_follows_is_planned_
     now = planner.now()
     assert np.abs(planner.trajectory.velocity(now)).max() > 0.5  # ours moves here
     planner.q, planner.qd, planner.published_at = planner.trajectory(now)[0], np.zeros(6), now - 1.0
-    planner.driver = {"trajectory_id": planner.body["id"], "mode": "holding", "refused_id": 0, "stopped_by": ""}
-    planner.cpe, planner.last_cpe_replan, planner.retry_at = 1.0, -np.inf, -np.inf  # the CPE high: a replan
-    before = planner.body["id"]
-    planner._check()
-    assert planner.body["id"] != before
+    planner.retry_at = -np.inf
+    assert _check_with_cpe_high(planner, "holding")
     np.testing.assert_allclose(planner.trajectory(now)[0], planner.q, atol=1e-9)
     assert np.abs(planner.trajectory.velocity(now)).max() < 0.05  # from rest: its first 10 ms step (was ours' > 0.5)
 
@@ -258,8 +265,4 @@ def test_while_the_drivers_own_brake_moves_the_arm_the_planner_waits_for_it():
     for mode, replans in (("braking", False), ("follow", True)):
         _, planner, _ = _run(None, 1.5)  # on the sweep, the arm moving
         assert np.abs(planner.qd).max() > 1e-3
-        planner.driver = {"trajectory_id": planner.body["id"], "mode": mode, "refused_id": 0, "stopped_by": {}}
-        planner.cpe, planner.last_cpe_replan = 1.0, -np.inf  # the tracker's CPE of the plan above the threshold
-        before = planner.body["id"]
-        planner._check()
-        assert (planner.body["id"] != before) == replans, mode
+        assert _check_with_cpe_high(planner, mode) == replans, mode
