@@ -64,7 +64,7 @@ def swapped(uv: np.ndarray, vis: np.ndarray, ref_uv: np.ndarray, ref_vis: np.nda
 
 
 def run_study() -> dict[str, Any]:
-    """Every measurement; a few hundred detector calls (≈ 10 s)."""
+    """Every measurement; about a hundred detector calls (≈ 7 s)."""
     det = MediapipeDetector(MediapipeSettings(static_image_mode=True))
     lift = det.s.lift
     gate = lift.visibility_gate
@@ -88,10 +88,10 @@ def run_study() -> dict[str, Any]:
         for s in SCALES:
             for shift in SHIFTS if s < 1 else (0.0,):
                 frame, offset = canvas(photo(name), s, shift)
-                got = detect(frame)
+                got = ref if s == 1.0 else detect(frame)  # the same frame: the detector answers alike
                 parts = set() if got is None else found_parts(got[0], got[1], SIZE, SIZE, lift)
                 scaling.append({"photo": name, "person_px": size * s, "found": {p: p in parts for p in ref_parts}})
-                if got is not None:
+                if got is not None and s != 1.0:  # the reference against itself: no noise, no swap by construction
                     back = (got[0] - offset) / s  # landmarks in the reference's pixels
                     seen = (got[1] >= gate) & (ref_vis >= gate)
                     seen[:11] = False

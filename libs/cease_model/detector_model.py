@@ -21,7 +21,7 @@ class DetectorModelParams:
     visible_width)`` with ``s`` the person's size in pixels (the larger side of the box around the body) and ``f`` the
     part's visible fraction (hidden or outside the image: 0); parts with fewer than ``min_pixels`` visible pixels
     are never found. ``σ`` is the logistic function. Per-part tuples follow ``parts``. The defaults are
-    ``cease camera study``'s fit on this machine (2 photos + 8 without a person, 102 detector calls; README
+    ``cease camera study``'s fit on this machine (2 photos + 8 without a person, 100 detector calls; README
     "The detector")."""
 
     parts: tuple[str, ...] = PARTS
@@ -31,9 +31,9 @@ class DetectorModelParams:
     visible50: float = 0.355
     visible_width: float = 0.4
     min_pixels: int = 20
-    pixel_sigma_frac: float = 0.141  # landmark pixel noise as a fraction of the person's size (median)
+    pixel_sigma_frac: float = 0.1474  # landmark pixel noise as a fraction of the person's size (median)
     min_pixel_sigma: float = 1.0
-    swap_prob: float = 0.111  # a person's left and right arms and hands exchanged in a frame (0 of 27: 3/27)
+    swap_prob: float = 0.12  # a person's left and right arms and hands exchanged in a frame (0 of 25: 3/25)
     false_rate: float = 0.312  # false part detections per frame (anywhere in the image, 0.5 … 4 m)
     latency_s: float = 0.042  # capture → measurements (detector p50 + lifting)
 
