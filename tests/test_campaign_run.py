@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from cease_cli import campaign as campaign_cli
+from cease_model.detector_model import DetectorModelParams
 from cease_sim.campaign import run_campaign
 from cease_sim.campaign.runner import Job, rejected_by_service, services_params
 from services.arm_driver.watchdog import HOLDS
@@ -39,6 +40,11 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert services["tracker"]["relabel_after"] == 5 and services["tracker"]["max_latency"] == 0.0
     assert services["arm_planner"]["planner"]["sce_padding"] == 0.15 and services["arm_planner"]["cpe_threshold"] == 0.5
     assert services["arm_driver"]["watchdog"]["resume_after"] == 0.5 and services["arm_driver"]["control_hz"] == 100
+    model = DetectorModelParams()  # … and each rig's detector, its error model with it
+    assert {r: d["labels"]["model"]["pixel_sigma_frac"] for r, d in services["detectors"].items()} == {
+        "left": model.pixel_sigma_frac,
+        "right": model.pixel_sigma_frac,
+    }
     p = data["policies"]["static"]
     assert isinstance(p["rejected_messages"], int) and p["runs_with_rejected"] <= 1  # what the services refused
     assert isinstance(p["contacts_moving"], int) and isinstance(p["contacts_stopped"], int)

@@ -107,9 +107,11 @@ def job_cell(job: Job) -> tuple[Any, Any]:
 
 def services_params(job: Job) -> dict[str, dict[str, Any]]:
     """What ``job``'s tracker, arm planner (with its ``PlannerParams`` and octree), arm driver and watchdog run with:
-    their number, flag and text fields, as built for the cell (campaign.json's ``cell``)."""
-    from dataclasses import fields
+    their number, flag and text fields, as built for the cell (campaign.json's ``cell``); each rig's detector with
+    all its settings (the error model's among them)."""
+    from dataclasses import asdict, fields
 
+    from cease_cell import registry
     from cease_cell.builders import arm_driver_params, arm_planner_params, tracker_params
 
     def scalars(params: Any) -> dict[str, Any]:
@@ -122,6 +124,7 @@ def services_params(job: Job) -> dict[str, dict[str, Any]]:
         "tracker": scalars(tracker_params(a, "main")),
         "arm_planner": scalars(planner) | {"planner": scalars(planner.planner), "octree": scalars(planner.octree)},
         "arm_driver": scalars(driver) | {"watchdog": scalars(driver.watchdog)},
+        "detectors": {r.name: {r.detector.name: asdict(registry.settings(r.detector))} for r in a.cell.rigs},
     }
 
 
