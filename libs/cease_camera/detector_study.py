@@ -78,20 +78,22 @@ def run_study() -> dict[str, Any]:
 
     scaling, masking, cropping, noise, swaps = [], [], [], [], []
     for name in PEOPLE:
-        img = canvas(photo(name), 1.0, 0.0)[0]
+        picture = photo(name)
+        img = canvas(picture, 1.0, 0.0)[0]
         ref = detect(img)
         if ref is None:
             continue
         ref_uv, ref_vis = ref
         ref_parts = found_parts(ref_uv, ref_vis, SIZE, SIZE, lift)
         size = person_size_px(ref_uv, ref_vis >= gate)
-        for s in SCALES:
-            for shift in SHIFTS if s < 1 else (0.0,):
-                frame, offset = canvas(photo(name), s, shift)
-                got = ref if s == 1.0 else detect(frame)  # the same frame: the detector answers alike
+        scaling.append({"photo": name, "person_px": size, "found": dict.fromkeys(ref_parts, True)})  # full size
+        for s in (s for s in SCALES if s < 1.0):  # the reference is not compared with itself (no noise, no swap)
+            for shift in SHIFTS:
+                frame, offset = canvas(picture, s, shift)
+                got = detect(frame)
                 parts = set() if got is None else found_parts(got[0], got[1], SIZE, SIZE, lift)
                 scaling.append({"photo": name, "person_px": size * s, "found": {p: p in parts for p in ref_parts}})
-                if got is not None and s != 1.0:  # the reference against itself: no noise, no swap by construction
+                if got is not None:
                     back = (got[0] - offset) / s  # landmarks in the reference's pixels
                     seen = (got[1] >= gate) & (ref_vis >= gate)
                     seen[:11] = False
