@@ -1,6 +1,7 @@
-"""``cease camera study`` on the real ``mediapipe`` detector and scikit-image's photographs: the error model's
-noise and swap samples compare scaled and shifted frames with the full-size reference, never the reference with
-itself, and the shipped ``DetectorModelParams`` are the study's fit."""
+"""``cease camera study`` on the real ``mediapipe`` detector and its photographs (scikit-image's and OpenCV's, which
+``.ci/run`` fetches with ``cease camera study --fetch``): the error model's noise and swap samples compare scaled and
+shifted frames with the full-size reference, never the reference with itself, and the shipped
+``DetectorModelParams`` are the study's fit."""
 
 import pytest
 
@@ -8,7 +9,11 @@ pytest.importorskip("mediapipe")
 pytest.importorskip("skimage.data")
 
 from cease_camera.detector_study import PEOPLE, SCALES, SHIFTS, fit, run_study
+from cease_camera.study_photos import OPENCV_FILES, opencv_dirs, opencv_photo_dir
 from cease_model.detector_model import DetectorModelParams
+
+if opencv_photo_dir() is None:
+    pytest.skip(f"no {OPENCV_FILES} in {opencv_dirs()}: `cease camera study --fetch`", allow_module_level=True)
 
 
 @pytest.fixture(scope="module")
@@ -18,8 +23,10 @@ def study() -> dict:
 
 def test_noise_and_swaps_come_only_from_scaled_frames(study: dict) -> None:
     scaled = (len(SCALES) - 1) * len(SHIFTS)  # the full-size frame is the reference itself
-    assert len(study["scaling"]) == len(PEOPLE) * (scaled + 1)
-    assert 0 < len(study["swaps"]) <= len(PEOPLE) * scaled
+    found = len(PEOPLE) - len(study["people_not_found"])
+    assert found >= 5  # the two back-turned people may be missed at full size, every other one is found
+    assert len(study["scaling"]) == found * (scaled + 1)
+    assert 0 < len(study["swaps"]) <= found * scaled
     assert len(study["pixel_noise_frac"]) <= len(study["swaps"])
     assert min(study["pixel_noise_frac"]) > 0.0  # a re-detection of the reference would add an exact 0
 

@@ -1,5 +1,5 @@
-"""How the ``mediapipe`` detector fails, measured on real photographs (scikit-image's CC0 ``camera`` and
-``astronaut``; photos without a person for false detections): detection rate per part as the person shrinks
+"""How the ``mediapipe`` detector fails, measured on real photographs of people (:mod:`.study_photos`; photos
+without a person for false detections): detection rate per part as the person shrinks
 (scaling), as a part is hidden (masking) or cut off (cropping); landmark pixel noise; left/right swaps; time per
 frame. :func:`fit` turns the tables into :class:`cease_model.detector_model.DetectorModelParams`."""
 
@@ -16,22 +16,14 @@ from cease_model.detector_model import DetectorModelParams
 
 from .detector import PART_LANDMARKS, LiftSettings, person_size_px
 from .mediapipe_pose import MediapipeDetector, MediapipeSettings
-from .synth import as_rgb
+from .study_photos import EMPTY, PEOPLE, load, person_photo
 
 SIZE = 512  # square canvas: the ``camera`` photo is not detected at all in 4:3 frames (see the README)
 SCALES = (1.0, 0.75, 0.55, 0.4, 0.3, 0.22, 0.16, 0.12)
 SHIFTS = (-0.25, 0.0, 0.25)
 MASKS = (0.25, 0.5, 0.75, 1.0)
 CROPS = (0.2, 0.4, 0.6)
-PEOPLE = ("camera", "astronaut")
-EMPTY = ("coffee", "chelsea", "rocket", "coins", "brick", "grass", "hubble_deep_field", "immunohistochemistry")
 PAIRS = ((11, 12), (13, 14), (15, 16), (23, 24))
-
-
-def photo(name: str) -> np.ndarray:
-    from skimage import data
-
-    return as_rgb(getattr(data, name)())
 
 
 def found_parts(uv: np.ndarray, vis: np.ndarray, w: int, h: int, lift: LiftSettings) -> set[str]:
@@ -64,7 +56,7 @@ def swapped(uv: np.ndarray, vis: np.ndarray, ref_uv: np.ndarray, ref_vis: np.nda
 
 
 def run_study() -> dict[str, Any]:
-    """Every measurement; about a hundred detector calls (≈ 7 s)."""
+    """Every measurement; about 250 detector calls (≈ 20 s)."""
     det = MediapipeDetector(MediapipeSettings(static_image_mode=True))
     lift = det.s.lift
     gate = lift.visibility_gate
@@ -76,12 +68,13 @@ def run_study() -> dict[str, Any]:
         times.append(time.perf_counter() - t0)
         return out
 
-    scaling, masking, cropping, noise, swaps = [], [], [], [], []
-    for name in PEOPLE:
-        picture = photo(name)
+    scaling, masking, cropping, noise, swaps, unfound = [], [], [], [], [], []
+    for person in PEOPLE:
+        name, picture = person.name, person_photo(person)
         img = canvas(picture, 1.0, 0.0)[0]
         ref = detect(img)
-        if ref is None:
+        if ref is None:  # not even found at full size: nothing to compare with (counted, not fitted)
+            unfound.append(name)
             continue
         ref_uv, ref_vis = ref
         ref_parts = found_parts(ref_uv, ref_vis, SIZE, SIZE, lift)
@@ -129,11 +122,12 @@ def run_study() -> dict[str, Any]:
     false = []
     for name in EMPTY:
         for s in (1.0, 0.6):
-            got = detect(canvas(photo(name), s, 0.0)[0])
+            got = detect(canvas(load(name), s, 0.0)[0])
             false.append(0 if got is None else len(found_parts(got[0], got[1], SIZE, SIZE, lift)))
     det.close()
     ms = np.array(times[1:]) * 1e3  # the first call builds the graph
     return {
+        "people_not_found": unfound,
         "scaling": scaling,
         "masking": masking,
         "cropping": cropping,
@@ -215,6 +209,7 @@ def summary(study: dict[str, Any]) -> dict[str, Any]:
         "rate_by_visible_fraction": by_visible,
         "cropping": by_crop,
         "false_parts_per_frame": float(np.mean(study["false_parts_per_frame"])),
+        "people_not_found": study["people_not_found"],
         "swaps": f"{sum(study['swaps'])} of {len(study['swaps'])}",
         "detector_ms": study["detector_ms"],
         "fitted": asdict(fit(study)),

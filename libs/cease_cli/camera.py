@@ -36,6 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     study = kinds.add_parser("study", help="measure the detector's miss rates on photographs; fit the error model")
     study.add_argument("--json", action="store_true")
     study.add_argument("--out", type=Path, help="write the raw measurements (JSON)")
+    study.add_argument("--fetch", action="store_true", help="only fetch OpenCV's photographs (Debian's opencv-doc)")
     study.set_defaults(run=run_study)
 
 
@@ -149,7 +150,15 @@ def run_detect(args: argparse.Namespace) -> int:
 def run_study(args: argparse.Namespace) -> int:
     from cease_camera.detector_study import run_study as measure
     from cease_camera.detector_study import summary
+    from cease_camera.study_photos import fetch_opencv_photos, opencv_photo_dir
 
+    if args.fetch:
+        try:
+            where = opencv_photo_dir() or fetch_opencv_photos()
+        except RuntimeError as exc:
+            raise ValueError(str(exc)) from None
+        print(f"the study's OpenCV photographs are in {where}")
+        return 0
     study = measure()
     if args.out:
         args.out.write_text(json.dumps(study))
@@ -164,6 +173,7 @@ def run_study(args: argparse.Namespace) -> int:
     for vis, rates in result["rate_by_visible_fraction"].items():
         print(f"  {vis:>9s}  " + "  ".join(f"{p} {'-' if r is None else f'{r:.2f}'}" for p, r in rates.items()))
     print(f"false parts per frame (no person): {result['false_parts_per_frame']:.3f}; swaps {result['swaps']}")
+    print("people not found at full size (not in the fit):", ", ".join(result["people_not_found"]) or "none")
     print(f"detector {result['detector_ms']['p50']:.1f} ms p50, {result['detector_ms']['p99']:.1f} ms p99")
     print("fitted DetectorModelParams:", json.dumps(result["fitted"]))
     return 0

@@ -31,11 +31,11 @@ def percentiles(samples: list[float]) -> dict[str, float]:
 def timing(width: int, height: int, frames: int) -> dict[str, Any]:
     """A stream (tracking mode) of the astronaut photo letterboxed to ``width × height`` on a 2 m plane."""
     from cease_camera.detector import lift_pose
-    from cease_camera.detector_study import photo
     from cease_camera.mediapipe_pose import MediapipeDetector
+    from cease_camera.study_photos import load
     from cease_camera.synth import letterbox, synth_intrinsics
 
-    color = letterbox(photo("astronaut"), width, height)
+    color = letterbox(load("skimage:astronaut"), width, height)
     depth = np.full((height, width), DEPTH, np.float32)
     intr = synth_intrinsics(width, height)
     det = MediapipeDetector()
@@ -62,8 +62,8 @@ def timing(width: int, height: int, frames: int) -> dict[str, Any]:
 
 def accuracy() -> dict[str, Any]:
     """Each photo at its own size on a 2 m plane, as a still: which parts are found, and their surface depth error."""
-    from cease_camera.detector_study import photo
     from cease_camera.mediapipe_pose import MediapipeDetector, MediapipeSettings
+    from cease_camera.study_photos import load
     from cease_camera.synth import synth_intrinsics
     from cease_model.parts import DEFAULT_PARTS, PARTS
 
@@ -72,7 +72,7 @@ def accuracy() -> dict[str, Any]:
     found: dict[str, list[bool]] = {p: [] for p in PARTS}
     errors: list[float] = []
     for name in PHOTOS:
-        img = photo(name)
+        img = load(name)
         h, w = img.shape[:2]
         parts = det.detect(img, np.full((h, w), DEPTH, np.float32), synth_intrinsics(w, h))
         for p in PARTS:

@@ -21,19 +21,19 @@ class DetectorModelParams:
     visible_width)`` with ``s`` the person's size in pixels (the larger side of the box around the body) and ``f`` the
     part's visible fraction (hidden or outside the image: 0); parts with fewer than ``min_pixels`` visible pixels
     are never found. ``σ`` is the logistic function. Per-part tuples follow ``parts``. The defaults are
-    ``cease camera study``'s fit on this machine (2 photos + 8 without a person, 100 detector calls; README
-    "The detector")."""
+    ``cease camera study``'s fit on this machine (7 photos of people + 8 without a person, 246 detector calls;
+    README "The detector")."""
 
     parts: tuple[str, ...] = PARTS
     p_max: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0)
-    size50_px: tuple[float, ...] = (60.4, 79.5, 197.4, 238.1, 238.1)
-    size_width: float = 0.82
-    visible50: float = 0.355
-    visible_width: float = 0.4
+    size50_px: tuple[float, ...] = (70.8, 76.1, 90.5, 93.1, 93.1)
+    size_width: float = 0.46
+    visible50: float = 0.105
+    visible_width: float = 0.5
     min_pixels: int = 20
-    pixel_sigma_frac: float = 0.1474  # landmark pixel noise as a fraction of the person's size (median)
+    pixel_sigma_frac: float = 0.0468  # landmark pixel noise as a fraction of the person's size (median)
     min_pixel_sigma: float = 1.0
-    swap_prob: float = 0.12  # a person's left and right arms and hands exchanged in a frame (0 of 25: 3/25)
+    swap_prob: float = 0.061  # a person's left and right arms and hands exchanged in a frame (0 of 49: 3/49)
     false_rate: float = 0.312  # false part detections per frame (anywhere in the image, 0.5 … 4 m)
     latency_s: float = 0.042  # capture → measurements (detector p50 + lifting)
 
