@@ -1,5 +1,5 @@
 """Which track a labelled measurement belongs to, beyond its label: a pose detector exchanges a person's left and
-right arms and hands in some frames (the detector model's ``swap_prob``, 12 % of frames on the ``mediapipe``
+right arms and hands in some frames (the detector model's ``swap_prob``, 6 % of frames on the ``mediapipe``
 backend); fused under their labels, such frames drag both tracks towards each other."""
 
 from __future__ import annotations
