@@ -8,12 +8,13 @@ import pytest
 pytest.importorskip("mediapipe")
 pytest.importorskip("skimage.data")
 
-from cease_camera.detector_study import PEOPLE, SCALES, SHIFTS, fit, run_study
-from cease_camera.study_photos import OPENCV_FILES, opencv_dirs, opencv_photo_dir
+from cease_camera.detector_study import SCALES, SHIFTS, fit, run_study
+from cease_camera.study_photos import OPENCV_FILES, PEOPLE, opencv_dirs, opencv_photo_dir
 from cease_model.detector_model import DetectorModelParams
 
 if opencv_photo_dir() is None:
-    pytest.skip(f"no {OPENCV_FILES} in {opencv_dirs()}: `cease camera study --fetch`", allow_module_level=True)
+    where = ", ".join(str(d) for d in opencv_dirs())
+    pytest.skip(f"no {', '.join(OPENCV_FILES)} in {where}: `cease camera study --fetch`", allow_module_level=True)
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +24,8 @@ def study() -> dict:
 
 def test_noise_and_swaps_come_only_from_scaled_frames(study: dict) -> None:
     scaled = (len(SCALES) - 1) * len(SHIFTS)  # the full-size frame is the reference itself
+    assert set(study["people_not_found"]) <= {"basketball1-right", "basketball2-right"}  # seen from behind
     found = len(PEOPLE) - len(study["people_not_found"])
-    assert found >= 5  # the two back-turned people may be missed at full size, every other one is found
     assert len(study["scaling"]) == found * (scaled + 1)
     assert 0 < len(study["swaps"]) <= found * scaled
     assert len(study["pixel_noise_frac"]) <= len(study["swaps"])

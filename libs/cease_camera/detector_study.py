@@ -56,7 +56,7 @@ def swapped(uv: np.ndarray, vis: np.ndarray, ref_uv: np.ndarray, ref_vis: np.nda
 
 
 def run_study() -> dict[str, Any]:
-    """Every measurement; about 250 detector calls (≈ 20 s)."""
+    """Every measurement; about 250 detector calls (≈ 13 s)."""
     det = MediapipeDetector(MediapipeSettings(static_image_mode=True))
     lift = det.s.lift
     gate = lift.visibility_gate

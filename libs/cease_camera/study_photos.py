@@ -1,7 +1,7 @@
 """The photographs ``cease camera study`` measures the detector on: scikit-image's CC0 ``camera`` and ``astronaut``,
 and OpenCV's sample photographs as Debian ships them in ``opencv-doc`` (``messi5.jpg``, a footballer's whole body
 mid-kick; ``basketball1.png`` / ``basketball2.png``, two consecutive frames of two people passing a ball indoors,
-each person its own crop), so that three of the people show arms and hands in full; photographs without a person
+each person its own crop), so that four of the people show arms and hands in full; photographs without a person
 for false detections. ``fetch_opencv_photos`` takes the three files out of the Debian package (no install)."""
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import tarfile
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -63,29 +64,51 @@ def opencv_photo_dir() -> Path | None:
     return next((d for d in opencv_dirs() if all((d / f).is_file() for f in OPENCV_FILES)), None)
 
 
+def extract_photos(stream: IO[bytes], dest: Path) -> None:
+    """Write ``OPENCV_FILES`` from the package's file-system tar ``stream`` (read once, in order) into ``dest``;
+    ``RuntimeError`` names the files it lacks or what could not be read."""
+    wanted = {f"{OPENCV_DATA}/{name}": name for name in OPENCV_FILES}
+    dest.mkdir(parents=True, exist_ok=True)
+    try:
+        with tarfile.open(fileobj=stream, mode="r|") as archive:
+            for member in archive:
+                name = wanted.get(member.name.removeprefix("./"))
+                data = archive.extractfile(member) if name and member.isfile() else None
+                if data is not None:
+                    (dest / name).write_bytes(data.read())
+                    del wanted[f"{OPENCV_DATA}/{name}"]
+                if not wanted:
+                    return
+    except (tarfile.TarError, OSError) as exc:
+        raise RuntimeError(f"reading {OPENCV_PACKAGE}'s files: {exc}") from None
+    raise RuntimeError(f"{OPENCV_PACKAGE} has no {', '.join(wanted)}")
+
+
 def fetch_opencv_photos() -> Path:
-    """Download Debian's ``opencv-doc`` with ``apt-get download`` (no root, nothing installed) and extract
-    ``OPENCV_FILES`` into :func:`fetched_dir`; returns it. Raises ``RuntimeError`` naming what failed."""
-    dest = fetched_dir()
+    """Download Debian's ``opencv-doc`` (≈ 96 MB) with ``apt-get download`` (no root, nothing installed) and extract
+    ``OPENCV_FILES`` (340 kB) into :func:`fetched_dir`; returns it. ``RuntimeError`` names what failed."""
     if shutil.which("apt-get") is None or shutil.which("dpkg-deb") is None:
         raise RuntimeError("fetching the study's photographs needs apt-get and dpkg-deb (Debian); else set "
                            "$CEASE_PHOTO_DIR to OpenCV's samples/data")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         got = subprocess.run(["apt-get", "download", OPENCV_PACKAGE], cwd=tmp, capture_output=True, text=True)
         debs = sorted(Path(tmp).glob(f"{OPENCV_PACKAGE}_*.deb"))
-        if got.returncode != 0 or not debs:
-            raise RuntimeError(f"apt-get download {OPENCV_PACKAGE} failed: {got.stderr.strip()[-300:]}")
-        tar = Path(tmp, "data.tar")
-        with tar.open("wb") as out:
-            subprocess.run(["dpkg-deb", "--fsys-tarfile", str(debs[0])], stdout=out, check=True)
-        dest.mkdir(parents=True, exist_ok=True)
-        with tarfile.open(tar) as archive:
-            for name in OPENCV_FILES:
-                member = archive.extractfile(f"./{OPENCV_DATA}/{name}")
-                if member is None:
-                    raise RuntimeError(f"{debs[0].name} has no {OPENCV_DATA}/{name}")
-                (dest / name).write_bytes(member.read())
-    return dest
+        if got.returncode != 0:
+            raise RuntimeError(f"apt-get download {OPENCV_PACKAGE} failed ({got.stderr.strip()[-200:]}); with empty "
+                               "or stale package lists run `apt-get update` first")  # fmt: skip
+        if not debs:
+            raise RuntimeError(f"apt-get download {OPENCV_PACKAGE} wrote no {OPENCV_PACKAGE}_*.deb in {tmp}")
+        cmd = ["dpkg-deb", "--fsys-tarfile", str(debs[0])]
+        with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+            assert proc.stdout is not None
+            try:
+                extract_photos(proc.stdout, fetched_dir())
+            except RuntimeError as exc:
+                proc.kill()
+                err = proc.communicate()[1].decode(errors="replace").strip()
+                raise RuntimeError(f"{' '.join(cmd)}: {exc}{f' ({err[-200:]})' if err else ''}") from None
+            proc.kill()  # every file found: the rest of the archive is not needed
+    return fetched_dir()
 
 
 def square(img: np.ndarray) -> np.ndarray:

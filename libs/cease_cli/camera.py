@@ -36,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     study = kinds.add_parser("study", help="measure the detector's miss rates on photographs; fit the error model")
     study.add_argument("--json", action="store_true")
     study.add_argument("--out", type=Path, help="write the raw measurements (JSON)")
-    study.add_argument("--fetch", action="store_true", help="only fetch OpenCV's photographs (Debian's opencv-doc)")
+    study.add_argument(
+        "--fetch", action="store_true", help="only fetch OpenCV's photographs (Debian's opencv-doc, ≈ 96 MB)"
+    )
     study.set_defaults(run=run_study)
 
 
@@ -148,9 +150,7 @@ def run_detect(args: argparse.Namespace) -> int:
 
 
 def run_study(args: argparse.Namespace) -> int:
-    from cease_camera.detector_study import run_study as measure
-    from cease_camera.detector_study import summary
-    from cease_camera.study_photos import fetch_opencv_photos, opencv_photo_dir
+    from cease_camera.study_photos import OPENCV_FILES, fetch_opencv_photos, opencv_dirs, opencv_photo_dir
 
     if args.fetch:
         try:
@@ -159,6 +159,12 @@ def run_study(args: argparse.Namespace) -> int:
             raise ValueError(str(exc)) from None
         print(f"the study's OpenCV photographs are in {where}")
         return 0
+    if opencv_photo_dir() is None:
+        where = ", ".join(str(d) for d in opencv_dirs())
+        raise ValueError(f"no {', '.join(OPENCV_FILES)} in {where}: run `cease camera study --fetch` first")
+    from cease_camera.detector_study import run_study as measure
+    from cease_camera.detector_study import summary
+
     study = measure()
     if args.out:
         args.out.write_text(json.dumps(study))

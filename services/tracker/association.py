@@ -52,7 +52,7 @@ class Relabelling:
     crossing the other) every later, correctly labelled message is exchanged too and the tracks stay swapped until
     one is lost — a right hand tracked as the left for seconds (training scene 1358: 0.38 m from its own track, 2 cm
     from its mirror's). When a person's labels were exchanged in ``after`` messages in a row (a detector swap in each
-    of them: ``swap_prob⁵`` ≈ 2.5·10⁻⁵ for the ``mediapipe`` model's 12 %), the tracks are exchanged instead and the
+    of them: ``swap_prob⁵`` ≈ 8·10⁻⁷ for the ``mediapipe`` model's 6 %), the tracks are exchanged instead and the
     measurements keep the detector's labels. ``after`` 0: off."""
 
     groups: tuple[tuple[tuple[int, int], ...], ...]  # per person: left/right pairs, hands first
