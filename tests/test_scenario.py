@@ -32,7 +32,7 @@ def test_exp2_sways_sideways_and_exp1_does_not():
     assert np.ptp(body2) > 0.4
 
 
-def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean_but_the_legs():
+def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean():
     sc = load_scenario("exp2")
     s = sc.people[0].height / 1.75
     for t in (0.0, 1.3, 2.7):
@@ -49,12 +49,8 @@ def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean_but_the_
         assert np.allclose(np.linalg.norm(hands[:, :3] - fore[:, 3:6], axis=1), 0.06 * s)
         assert np.allclose(caps[:, 6], s * np.array([0.16, 0.11, 0.08, 0.08, 0.05, 0.045, 0.05, 0.05, 0.045, 0.05]))
         centres = part_centres(sc, t, 7)  # two ids past the person's: no capsules, no centre
-        legs = np.isin(np.arange(10), [2, 3])  # the Body's centre is its torso's and head's
         for k in range(5):
-            rows = (labels == k + 1) & ~legs
-            assert np.array_equal(centres[k], caps[rows, :6].reshape(-1, 3).mean(axis=0))
-        body = centres[0][2] - sc.people[0].position[2]  # the middle of hip (0.95) to crown (1.62 + 0.11), not the hips
-        assert 1.30 * s < body < 1.45 * s
+            assert np.array_equal(centres[k], caps[labels == k + 1, :6].reshape(-1, 3).mean(axis=0))
         assert np.isnan(centres[5:]).all()
     assert np.isnan(part_centres(replace(sc, people=()), 1.0, 2)).all()
 

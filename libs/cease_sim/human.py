@@ -17,7 +17,7 @@ from cease_model.parts import PARTS, part_label
 
 from .motion import Motion
 
-__all__ = ["CENTRE_CAPSULES", "PARTS", "Person", "part_label"]
+__all__ = ["PARTS", "Person", "part_label"]
 
 
 @dataclass(frozen=True)
@@ -67,9 +67,6 @@ class Person:
 _CAP_ENDS = np.array([[0, 1], [2, 2], [3, 0], [4, 0], [5, 6], [6, 7], [8, 8], [9, 10], [10, 11], [12, 12]])
 _CAP_RADII = np.array([0.16, 0.11, 0.08, 0.08, 0.05, 0.045, 0.05, 0.05, 0.045, 0.05])
 _CAP_PARTS = np.array([0, 0, 0, 0, 1, 1, 2, 3, 3, 4])
-# Which of them a part's centre is made of: all but the legs — the Body is tracked by its torso and head (its
-# ``Part``: ± extent along hips → shoulders about the middle of hip-to-crown), the legs are only seen and touched.
-CENTRE_CAPSULES = np.array([True, True, False, False, True, True, True, True, True, True])
 
 
 @cache

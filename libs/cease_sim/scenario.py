@@ -19,7 +19,7 @@ from cease_runtime.files import read_toml
 from cease_runtime.resources import scenario_path
 from cease_runtime.schemas import SchemaError, default_registry
 
-from .human import CENTRE_CAPSULES, Person
+from .human import Person
 from .motion import Motion
 
 SCHEMA_ID = "cease/scenario/v1"
@@ -155,15 +155,12 @@ def build_scenario(raw: dict[str, Any], source: str) -> Scenario:
 
 
 def part_centres(scenario: Scenario, t: float, n_parts: int) -> np.ndarray:
-    """Every part's centre ``(n_parts, 3)`` at ``t``: the mean of the axis end points of its capsules but the legs
-    (:data:`~cease_sim.human.CENTRE_CAPSULES`: the Body's centre is its torso's and head's); NaN for a part without
-    capsules."""
+    """Every part's centre ``(n_parts, 3)`` at ``t`` (the mean of its capsules' axis end points; NaN for a part
+    without capsules)."""
     caps, labels = scenario.shapes(t)
     out = np.full((n_parts, 3), np.nan)
     if not len(labels):
         return out
-    keep = np.tile(CENTRE_CAPSULES, len(scenario.people))
-    caps, labels = caps[keep], labels[keep]
     order, first, steps, parts, n = _part_rows(labels.tobytes(), n_parts)
     ends = caps[order, :6].reshape(-1, 3)
     sums = ends[first]
