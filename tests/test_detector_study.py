@@ -9,12 +9,11 @@ pytest.importorskip("mediapipe")
 pytest.importorskip("skimage.data")
 
 from cease_camera.detector_study import SCALES, SHIFTS, fit, run_study
-from cease_camera.study_photos import OPENCV_FILES, PEOPLE, opencv_dirs, opencv_photo_dir
+from cease_camera.study_photos import PEOPLE, missing_photos, opencv_photo_dir
 from cease_model.detector_model import DetectorModelParams
 
 if opencv_photo_dir() is None:
-    where = ", ".join(str(d) for d in opencv_dirs())
-    pytest.skip(f"no {', '.join(OPENCV_FILES)} in {where}: `cease camera study --fetch`", allow_module_level=True)
+    pytest.skip(missing_photos(), allow_module_level=True)
 
 
 @pytest.fixture(scope="module")

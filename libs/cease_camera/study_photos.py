@@ -64,6 +64,12 @@ def opencv_photo_dir() -> Path | None:
     return next((d for d in opencv_dirs() if all((d / f).is_file() for f in OPENCV_FILES)), None)
 
 
+def missing_photos() -> str:
+    """What to say when :func:`opencv_photo_dir` finds none: where it looked and how to fetch them."""
+    where = ", ".join(str(d) for d in opencv_dirs())
+    return f"no {', '.join(OPENCV_FILES)} in {where}: run `cease camera study --fetch`"
+
+
 def extract_photos(stream: IO[bytes], dest: Path) -> None:
     """Write ``OPENCV_FILES`` from the package's file-system tar ``stream`` (read once, in order) into ``dest``;
     ``RuntimeError`` names the files it lacks or what could not be read."""
@@ -72,11 +78,10 @@ def extract_photos(stream: IO[bytes], dest: Path) -> None:
     try:
         with tarfile.open(fileobj=stream, mode="r|") as archive:
             for member in archive:
-                name = wanted.get(member.name.removeprefix("./"))
-                data = archive.extractfile(member) if name and member.isfile() else None
+                path = member.name.removeprefix("./")
+                data = archive.extractfile(member) if path in wanted and member.isfile() else None
                 if data is not None:
-                    (dest / name).write_bytes(data.read())
-                    del wanted[f"{OPENCV_DATA}/{name}"]
+                    (dest / wanted.pop(path)).write_bytes(data.read())
                 if not wanted:
                     return
     except (tarfile.TarError, OSError) as exc:
@@ -132,8 +137,7 @@ def load(source: str) -> np.ndarray:
         raise ValueError(f"photo source {source!r}: expected skimage:<name> or opencv:<file>")
     folder = opencv_photo_dir()
     if folder is None:
-        raise FileNotFoundError(f"OpenCV's sample photographs ({', '.join(OPENCV_FILES)}) are in none of "
-                                f"{[str(d) for d in opencv_dirs()]}: run `cease camera study --fetch`")  # fmt: skip
+        raise FileNotFoundError(missing_photos())
     import cv2
 
     bgr = cv2.imread(str(folder / name), cv2.IMREAD_COLOR)

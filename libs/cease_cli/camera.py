@@ -150,7 +150,7 @@ def run_detect(args: argparse.Namespace) -> int:
 
 
 def run_study(args: argparse.Namespace) -> int:
-    from cease_camera.study_photos import OPENCV_FILES, fetch_opencv_photos, opencv_dirs, opencv_photo_dir
+    from cease_camera.study_photos import fetch_opencv_photos, missing_photos, opencv_photo_dir
 
     if args.fetch:
         try:
@@ -160,8 +160,7 @@ def run_study(args: argparse.Namespace) -> int:
         print(f"the study's OpenCV photographs are in {where}")
         return 0
     if opencv_photo_dir() is None:
-        where = ", ".join(str(d) for d in opencv_dirs())
-        raise ValueError(f"no {', '.join(OPENCV_FILES)} in {where}: run `cease camera study --fetch` first")
+        raise ValueError(missing_photos())
     from cease_camera.detector_study import run_study as measure
     from cease_camera.detector_study import summary
 
