@@ -22,7 +22,8 @@ class Detector(Protocol):
     def measure(
         self, body: dict[str, Any], depth: np.ndarray, usable: np.ndarray, rotation: np.ndarray, centre: np.ndarray
     ) -> PartMeasurements:
-        """Measurements of the parts seen in a frame (``body``: the frame message), in the world frame."""
+        """Measurements of the parts seen in a frame (``body``: the frame message; ``usable``: the pixels with a
+        depth, the self filter's included), in the world frame."""
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,8 @@ def frame_intrinsics(body: dict[str, Any]) -> Intrinsics:
 
 
 class MediapipePerception:
-    """One person's parts (MediaPipe is single-person: person 0) from each frame; a part whose keypoint lies on the
-    arm (the self-filter's mask) is dropped."""
+    """One person's parts (MediaPipe is single-person: person 0) from each frame; a part whose keypoint has no
+    usable depth is dropped (a keypoint on the arm is kept: a hand resting on a link is a hand)."""
 
     def __init__(self, settings: MediapipeSettings, ctx: DetectorContext) -> None:
         self.detector = MediapipeDetector(settings)
