@@ -40,7 +40,13 @@ def test_a_part_counts_as_seen_as_the_sim_worlds_ground_truth_counts_it(scene):
         depth, labels = render_depth(rig.camera, rot, centre, *shapes, rig.geometry.far)
         counts = np.zeros(n, np.int32)
         noisy_frame(
-            depth, labels, np.zeros((0, 0), np.float32), *rig.camera.depth_noise_factors(), rig.geometry.near, counts
+            depth,
+            labels,
+            np.zeros((0, 0), np.float32),
+            *rig.camera.depth_noise_factors(),
+            rig.geometry.near,
+            counts,
+            len(PARTS),
         )
         seen = cb.seen_parts(rig, rig.initial[None], shapes, people, n, cell.min_pixels)[0]
         np.testing.assert_array_equal(seen, counts >= cell.min_pixels)

@@ -3,6 +3,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from cease_model.parts import REST_LABEL
 from cease_runtime.resources import scenario_path
 from cease_sim.scenario import load_scenario, part_centres
 
@@ -21,7 +22,7 @@ def test_shipped_scenarios_load(name):
     sc = load_scenario(name)
     assert sc.name == name and len(sc.rigs) == 2 and len(sc.people) == 1
     caps, labels = sc.shapes(1.0)
-    assert set(labels) == {1, 2, 3, 4, 5}
+    assert set(labels) == {1, 2, 3, 4, 5, REST_LABEL}  # the five parts and the head and legs
     assert np.isfinite(caps).all()
 
 
@@ -37,7 +38,8 @@ def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean():
     s = sc.people[0].height / 1.75
     for t in (0.0, 1.3, 2.7):
         caps, labels = sc.shapes(t)
-        assert labels.tolist() == [1, 1, 1, 1, 2, 2, 3, 4, 4, 5] and not caps.flags.writeable
+        rest = REST_LABEL
+        assert labels.tolist() == [1, rest, rest, rest, 2, 2, 3, 4, 4, 5] and not caps.flags.writeable
         hip, upper, fore = caps[0, :3], caps[[4, 7]], caps[[5, 8]]
         assert np.array_equal(caps[2, 3:6], hip) and np.array_equal(caps[3, 3:6], hip)
         assert np.isclose(np.linalg.norm(caps[0, 3:6] - hip), 0.5 * s)
@@ -52,6 +54,7 @@ def test_a_persons_capsules_hang_together_and_parts_are_their_ends_mean():
         for k in range(5):
             assert np.array_equal(centres[k], caps[labels == k + 1, :6].reshape(-1, 3).mean(axis=0))
         assert np.isnan(centres[5:]).all()
+        assert np.allclose(centres[0], (hip + caps[0, 3:6]) / 2)  # the Body: the torso's middle, as a pose detector's
     assert np.isnan(part_centres(replace(sc, people=()), 1.0, 2)).all()
 
 

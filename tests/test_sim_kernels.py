@@ -11,6 +11,7 @@ from cease_model.cpe import collision_criterion, combine_cpe, poe, worst_case_cr
 from cease_model.depth_processing import arm_capsules, back_project, part_measurements, visible_cells
 from cease_model.detector_model import person_sizes
 from cease_model.geometry import first_per_voxel
+from cease_model.parts import REST_LABEL
 from cease_model.raycast import noisy_frame
 from cease_model.rig import RigGeometry
 from cease_model.safe_region import SafeRegionGrid
@@ -64,26 +65,35 @@ def test_the_noisy_frame_is_the_numpy_form(cam):
     depth[rng.random(depth.shape) < 0.2] = 0.0
     depth[0, :3] = [np.float32(near), np.nextafter(np.float32(near), np.float32(0)), np.float32(0.1101)]
     labels = rng.integers(0, 12, depth.shape).astype(np.uint16)
+    rest = rng.random(depth.shape) < 0.1
+    labels[rest] = REST_LABEL + rng.integers(0, 3, rest.sum())  # people 0 and 1's rest, and a third's (not counted)
     for noise in (True, False):
         counts = np.zeros(10, np.int32)
         sigma = cam.depth_noise_sigma(depth)
         normal = np.random.default_rng(1).standard_normal(depth.shape, dtype=np.float32)
-        got = noisy_frame(depth, labels, normal if noise else normal[:0, :0], *cam.depth_noise_factors(), near, counts)
+        got = noisy_frame(
+            depth, labels, normal if noise else normal[:0, :0], *cam.depth_noise_factors(), near, counts, 5
+        )
         valid = depth >= near
         noisy = depth.astype(float) + normal.astype(float) * sigma.astype(float) if noise else depth
         want = np.where(valid & (noisy >= near), noisy, 0.0).astype(np.float32)
         assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32))
-        assert np.array_equal(counts, np.bincount(labels[valid].astype(np.int64), minlength=11)[1:11])
+        want_counts = np.bincount(labels[valid & (labels < REST_LABEL)].astype(np.int64), minlength=11)[1:11]
+        want_counts[[0, 5]] += np.bincount(labels[valid & rest].astype(np.int64) - REST_LABEL, minlength=3)[:2]
+        assert np.array_equal(counts, want_counts)  # a person's rest counts to its Body
 
 
 def test_people_sizes_are_their_labelled_boxes():
     rng = np.random.default_rng(2)
     labels = rng.integers(0, 16, (40, 50)).astype(np.uint16)
     labels[labels > 10] = 100  # a box's label: nobody's
+    rest = rng.random(labels.shape) < 0.02
+    labels[rest] = REST_LABEL + rng.integers(0, 4, rest.sum())  # the head and legs of people 0–2 (and a fourth's)
     usable = rng.random(labels.shape) < 0.05
     masked = np.where(usable, labels, 0)
     for person in range(3):
-        rows, cols = np.nonzero((masked > person * 5) & (masked <= (person + 1) * 5))
+        mine = (masked > person * 5) & (masked <= (person + 1) * 5) | (masked == REST_LABEL + person)
+        rows, cols = np.nonzero(mine)
         want = max(rows.max() - rows.min(), cols.max() - cols.min()) + 1 if len(rows) else 0
         assert person_sizes(labels, usable, 5, 3)[person] == want
 

@@ -29,7 +29,7 @@ def warm_up() -> None:
     caps = np.array([[1.0, 0.0, -0.2, 1.0, 0.0, 0.2, 0.1]])
     depth, labels = render_depth(cam, np.eye(3), np.zeros(3), caps, [1], np.array([[2.0, -1, -1, 2.1, 1, 1]]), [9])
     for noise in (depth, np.zeros((0, 0), np.float32)):
-        noisy_frame(depth, labels, noise, *cam.depth_noise_factors(), 0.1, np.zeros(5, np.int32))
+        noisy_frame(depth, labels, noise, *cam.depth_noise_factors(), 0.1, np.zeros(5, np.int32), 5)
     depth, labels = (np.frombuffer(a.tobytes(), a.dtype).reshape(a.shape) for a in (depth, labels))  # as received
     part_measurements(cam, depth, labels, depth > 0, np.eye(3), np.zeros(3), 1, {1: 0.0})
     person_sizes(labels, depth > 0, 5, 1)

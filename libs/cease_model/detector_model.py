@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .parts import MIRROR, PARTS
+from .parts import MIRROR, PARTS, REST_LABEL
 
 
 @dataclass(frozen=True)
@@ -125,15 +125,15 @@ def apply_detector_model(truth: TruthParts, p: DetectorModelParams, rng: np.rand
 @numba.njit(cache=True)
 def person_sizes(labels, usable, n_parts, people):  # pragma: no cover - compiled
     """Per person ``p < people``: the larger side (pixels) of the box around the ``usable`` pixels labelled with
-    its parts (``p · n_parts < label ≤ (p + 1) · n_parts``), 0 where none."""
+    its parts (``p · n_parts < label ≤ (p + 1) · n_parts``) or its rest (``REST_LABEL + p``), 0 where none."""
     lo = np.full((people, 2), labels.size, np.int64)
     hi = np.full((people, 2), -1, np.int64)
     last = people * n_parts  # the last label of a person's part
     for i in range(labels.shape[0]):
         for j in range(labels.shape[1]):
             label = np.int64(labels[i, j])
-            if 0 < label <= last and usable[i, j]:
-                p = (label - 1) // n_parts
+            p = (label - 1) // n_parts if 0 < label <= last else label - REST_LABEL
+            if 0 <= p < people and usable[i, j]:
                 lo[p, 0], lo[p, 1] = min(lo[p, 0], i), min(lo[p, 1], j)
                 hi[p, 0], hi[p, 1] = max(hi[p, 0], i), max(hi[p, 1], j)
     out = np.zeros(people, np.int64)

@@ -44,6 +44,17 @@ def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
     return 1 + person * n_parts + part
 
 
+# label images: a person's surface no tracked part stands for (the simulated people's head and legs) is labelled
+# ``REST_LABEL + person``; it counts to the person's size and to the Body's visibility, to no part's measurement (a
+# pose detector's Body is the torso: the middle of the shoulders and hips)
+REST_LABEL = 1000
+
+
+def rest_label(person: int) -> int:
+    """The label of person ``person``'s surface that is no tracked part (:data:`REST_LABEL`)."""
+    return REST_LABEL + person
+
+
 def label_part(label: np.ndarray | int, n_parts: int = len(PARTS)) -> tuple[np.ndarray, np.ndarray]:
     """The person and part indices of part ids ``label`` (:func:`part_label`'s inverse; ids ≥ 1, else
     ``ValueError``), as arrays of ``label``'s shape."""

@@ -12,6 +12,7 @@ import numba
 import numpy as np
 
 from .camera import PinholeCamera
+from .parts import REST_LABEL
 from .pixel_spans import box_row_spans, capsule_row_band, row_spans
 
 
@@ -248,9 +249,10 @@ def render_depth(
 
 
 @numba.njit(cache=True)
-def noisy_frame(depth, labels, noise, sigma_a, sigma_b, single, near, counts):  # pragma: no cover - compiled
+def noisy_frame(depth, labels, noise, sigma_a, sigma_b, single, near, counts, n_parts):  # pragma: no cover - compiled
     """The frame a camera reports and its ground truth in one pass: ``counts[p − 1]`` += the pixels of label ``p``
-    at or beyond ``near`` (``1 ≤ p ≤ len(counts)``); there depth + ``noise · σ`` (``noise`` empty: none), 0 where that
+    at or beyond ``near`` (``1 ≤ p ≤ len(counts)``; a person's rest, ``REST_LABEL + k``, counts to its first part,
+    the Body, ``counts[k · n_parts]``); there depth + ``noise · σ`` (``noise`` empty: none), 0 where that
     falls short of ``near``, with ``σ = float32(z² · sigma_a) / sigma_b`` (float32 if ``single``:
     ``PinholeCamera.depth_noise_factors``, ``depth_noise_sigma`` of the float32 image). The numpy form's arithmetic:
     float32 ``depth ≥ near``, the noise added in float64. (The normals come from numpy: numba's generator draws
@@ -265,6 +267,8 @@ def noisy_frame(depth, labels, noise, sigma_a, sigma_b, single, near, counts):  
             lab = labels[i, j]
             if 1 <= lab <= len(counts):
                 counts[lab - 1] += 1
+            elif 0 <= (lab - REST_LABEL) * n_parts < len(counts):
+                counts[(lab - REST_LABEL) * n_parts] += 1
             if noise.size == 0:
                 out[i, j] = z
             else:

@@ -13,7 +13,7 @@ from functools import cache, cached_property
 import numpy as np
 
 from cease_model.geometry import rot_z
-from cease_model.parts import PARTS, part_label
+from cease_model.parts import PARTS, part_label, rest_label
 
 from .motion import Motion
 
@@ -63,15 +63,16 @@ class Person:
 
 
 # The capsules of :meth:`Person.shapes`: end points (indices into its points: hip, neck, head, right and left foot,
-# then per arm — right, left — shoulder, elbow, wrist, hand), radii at height 1.75 m and part indices (of PARTS).
+# then per arm — right, left — shoulder, elbow, wrist, hand), radii at height 1.75 m and part indices (of PARTS; −1:
+# the head and legs, no tracked part — the Body is the torso, as a pose detector's is the shoulders' and hips' middle).
 _CAP_ENDS = np.array([[0, 1], [2, 2], [3, 0], [4, 0], [5, 6], [6, 7], [8, 8], [9, 10], [10, 11], [12, 12]])
 _CAP_RADII = np.array([0.16, 0.11, 0.08, 0.08, 0.05, 0.045, 0.05, 0.05, 0.045, 0.05])
-_CAP_PARTS = np.array([0, 0, 0, 0, 1, 1, 2, 3, 3, 4])
+_CAP_PARTS = np.array([0, -1, -1, -1, 1, 1, 2, 3, 3, 4])
 
 
 @cache
 def _cap_labels(index: int) -> np.ndarray:
-    """Person ``index``'s capsule labels (read-only: shared by every call)."""
-    labels = np.array([part_label(index, int(k)) for k in _CAP_PARTS], dtype=np.int64)
+    """Person ``index``'s capsule labels (read-only: shared by every call; :func:`rest_label` for the head and legs)."""
+    labels = np.array([part_label(index, int(k)) if k >= 0 else rest_label(index) for k in _CAP_PARTS], dtype=np.int64)
     labels.flags.writeable = False
     return labels

@@ -90,7 +90,8 @@ class SimWorld:
         counts = np.zeros((len(self.p.rigs), n_parts), np.int32)
         for r, (rig, (depth, labels)) in enumerate(zip(self.p.rigs, images, strict=True)):
             noise = self.rng.standard_normal(depth.shape, dtype=np.float32) if rig.noise else _NO_NOISE
-            noisy = noisy_frame(depth, labels, noise, *rig.camera.depth_noise_factors(), rig.geometry.near, counts[r])
+            factors = rig.camera.depth_noise_factors()
+            noisy = noisy_frame(depth, labels, noise, *factors, rig.geometry.near, counts[r], len(PARTS))
             self.node.publish(
                 f"frame/{rig.name}", "cease/frame/v1", {"rig": rig.name, "depth": noisy, "labels": labels}
             )

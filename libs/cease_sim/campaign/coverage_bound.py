@@ -90,7 +90,7 @@ def seen_parts(
         rot, centre = rig.geometry.camera_pose(states[g])
         depth, image = render_depth(rig.camera, rot, centre, *shapes, rig.geometry.far)
         counts = np.zeros(n_parts, np.int32)
-        noisy_frame(depth, image, NO_NOISE, *rig.camera.depth_noise_factors(), rig.geometry.near, counts)
+        noisy_frame(depth, image, NO_NOISE, *rig.camera.depth_noise_factors(), rig.geometry.near, counts, len(PARTS))
         out[g] = counts >= min_pixels
     return out
 

@@ -130,14 +130,17 @@ class TraceMetric:
 
 
 def touching_part(scenario: Scenario, arm: Any, t: float, q: np.ndarray) -> int:
-    """The id of the body part nearest to the arm's links at ``t`` (the one a contact there touches)."""
+    """The id of the body part nearest to the arm's links at ``t`` (the one a contact there touches; a head or a
+    leg counts as its person's Body)."""
     from cease_model.geometry import segment_segment_distance
+    from cease_model.parts import REST_LABEL, part_label
 
     caps, labels = scenario.shapes(t)
     links = arm.capsule_segments(q[None])[0]
     a, b = links[:, None, :3], links[:, None, 3:6]
     dist = segment_segment_distance(a, b, caps[None, :, :3], caps[None, :, 3:6]) - links[:, None, 6] - caps[None, :, 6]
-    return int(labels[int(np.argmin(dist.min(axis=0)))])
+    label = int(labels[int(np.argmin(dist.min(axis=0)))])
+    return part_label(label - REST_LABEL, 0) if label >= REST_LABEL else label
 
 
 def diagnose(job: Any, window: float = 1.5, track_error: float = 0.15) -> dict[str, Any]:
