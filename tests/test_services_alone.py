@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cease_model.parts import part_label
+from cease_model.parts import REST_LABEL, part_label
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
 from cease_sim.cell import Cell
@@ -51,6 +51,7 @@ def test_perception_measures_a_labelled_patch_at_its_depth(cell):
     depth = np.full((cam.height, cam.width), 2.0, np.float32)
     labels = np.zeros((cam.height, cam.width), np.uint16)
     labels[55:65, 75:85] = BODY  # a 10 × 10 patch at the image centre, on a wall 2 m ahead
+    labels[70:80, 75:85] = REST_LABEL  # the person's legs below it: no part's measurement
     b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", [0.0, 0.0]))
     b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
     frame = {"rig": "left", "depth": depth, "labels": labels}
@@ -312,3 +313,40 @@ def test_the_tracker_keeps_two_hands_apart_through_left_right_swaps(cell):
     np.testing.assert_allclose(tracks[rh].mean[:3], right, atol=0.005)
     np.testing.assert_allclose(tracks[lh].mean[:3], left, atol=0.005)
     assert b.service.gated == 0
+
+
+def test_perception_measures_a_hand_resting_on_a_link_and_keeps_it_out_of_the_cloud(cell):
+    """A hand on a link lies inside the self filter's padding: the detector still measures it (a part is a person's
+    wherever it lies), while the cloud, which the filter is for, keeps none of its points."""
+    from cease_model.raycast import render_depth
+    from services.sim_world.service import ARM_LABEL
+
+    b = Bench(cell, "perception", "left")
+    rig = cell.description.rig("left")
+    cam = rig.camera.pinhole
+    arm = cell.arm.capsule_segments(Q[None])[0]
+    angles = rig.geometry.aim(0.5 * (arm[2, :3] + arm[2, 3:6]))  # the upper arm's middle at the image centre
+    rot, centre = rig.geometry.camera_pose(angles)
+    depth, labels = render_depth(cam, rot, centre, arm, np.full(len(arm), ARM_LABEL), far=3.0)
+    hand = np.zeros(depth.shape, bool)
+    hand[cam.height // 2 - 3 : cam.height // 2 + 3, cam.width // 2 - 3 : cam.width // 2 + 3] = True
+    assert (labels[hand] == ARM_LABEL).all()  # the patch lies on the link
+    depth[hand] -= 0.01  # 1 cm in front of the link's surface: within the 3 cm padding
+    labels[hand] = part_label(0, 2)
+    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", angles))
+    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    for k in range(3):  # a cloud every third frame
+        b.feed(
+            0.02 + 0.033 * k,
+            "sim_world",
+            "main",
+            "frame/left",
+            "cease/frame/v1",
+            {"rig": "left", "depth": depth, "labels": labels},
+        )
+    clouds: list = []
+    Node(b.bus, "sim", "test", "clouds").subscribe("*", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", clouds.append)
+    obs = b.published("observations", "cease/observations/v1", 0.15)
+    assert [o.body["ids"].tolist() for o in obs] == [[part_label(0, 2)]] * 3
+    assert obs[0].body["pixels"][0] == hand.sum()
+    assert len(clouds) == 1 and len(clouds[0].body["points"]) == 0  # the arm and the hand on it: no point

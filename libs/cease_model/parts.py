@@ -27,7 +27,7 @@ class Part:
 # shoulder sits about 0.3 m from the torso's centre, an elbow up to 0.35 m and a hand 0.7 m beyond it for a tall
 # adult (the simulated people: at most 0.44 m for an arm, 0.64 m for a hand)
 DEFAULT_PARTS = (
-    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # hips → shoulders; ± 0.4 m: about half hip-to-crown
+    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # the torso's middle; ± 0.4 m: about hips to crown
     Part("RA", 0.05, 0.035, reach=0.7),
     Part("RH", 0.05, 0.035, reach=1.0),
     Part("LA", 0.05, 0.035, reach=0.7),
