@@ -1,10 +1,13 @@
 """The campaign diagnosis: each moving contact classified by what the cameras, the detector and the tracker did."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from cease_model.arm import load_jaka_zu7
 from cease_model.cell import default_coos
+from cease_model.parts import PARTS, part_label, rest_label
 from cease_sim.campaign.diagnose import TraceMetric, touching_part
 from cease_sim.campaign.scenes import draw_scene
 from cease_sim.scenario import build_scenario, part_centres
@@ -71,7 +74,12 @@ def test_the_touching_part_is_the_nearest_to_the_links(scenario):
     q = np.array([0.0, 1.3, -1.6, 0.3, -1.57, 0.0])
     _, labels = scenario.shapes(3.0)
     part = touching_part(scenario, arm, 3.0, q)
-    assert part in set(labels.tolist())
+    assert part in set(labels.tolist()) and 1 <= part <= len(PARTS)
+    tcp = arm.tcp_positions(q[None])[0]
+    shin = np.r_[tcp, tcp - [0.0, 0.0, 0.3], 0.08]  # the second person's leg against the tool, a hand far off
+    hand = np.r_[tcp + 2.0, tcp + 2.0, 0.05]
+    legs = SimpleNamespace(shapes=lambda t: (np.array([shin, hand]), np.array([rest_label(1), part_label(1, 2)])))
+    assert touching_part(legs, arm, 3.0, q) == part_label(1, 0)  # a leg counts as its person's Body
 
 
 def test_a_part_with_no_track_has_no_track_error(scenario):

@@ -4,6 +4,7 @@ import pytest
 from cease_model.candidates import ServoLimits
 from cease_model.depth_processing import part_measurements, self_filter_mask, visible_cells
 from cease_model.geometry import ray_capsule_distance
+from cease_model.parts import REST_LABEL
 from cease_model.raycast import render_depth
 from cease_sim.cell import Cell
 from cease_sim.head import SimulatedHead
@@ -47,7 +48,7 @@ def test_self_filter_removes_the_arms_pixels_only(cell):
     is_arm = lab == ARM_LABEL
     assert is_arm.sum() > 500
     assert (robot & is_arm).sum() >= 0.98 * is_arm.sum()  # the arm's own pixels go
-    person = (lab >= 1) & (lab <= 5)
+    person = (lab >= 1) & (lab <= 5) | (lab == REST_LABEL)
     assert (robot & person).sum() <= 0.02 * max(person.sum(), 1)  # the person stays
 
 

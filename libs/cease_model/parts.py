@@ -25,7 +25,7 @@ class Part:
 
 # the paper's five; radii of the SCEs, and the surface offset perception pushes a seen centroid back by; reach: a
 # shoulder sits about 0.3 m from the torso's centre, an elbow up to 0.35 m and a hand 0.7 m beyond it for a tall
-# adult (the simulated people: at most 0.44 m for an arm, 0.64 m for a hand)
+# adult (the simulated people: at most 0.25 m for an arm, 0.50 m for a hand from the torso's middle, training 2150–2249)
 DEFAULT_PARTS = (
     Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # the torso's middle; ± 0.4 m: about hips to crown
     Part("RA", 0.05, 0.035, reach=0.7),
@@ -47,7 +47,7 @@ def part_label(person: int, part: int, n_parts: int = len(PARTS)) -> int:
 # label images: a person's surface no tracked part stands for (the simulated people's head and legs) is labelled
 # ``REST_LABEL + person``; it counts to the person's size and to the Body's visibility, to no part's measurement (a
 # pose detector's Body is the torso: the middle of the shoulders and hips)
-REST_LABEL = 1000
+REST_LABEL = 1000  # fixed, like the sim world's box and arm labels: compiled (cached) kernels read it
 
 
 def rest_label(person: int) -> int:

@@ -1,8 +1,9 @@
 """The temporal-coverage experiment (paper Table I) on the in-process lockstep bus.
 
 A part counts as observed in a frame when some camera sees at least ``min_pixels`` of its pixels (noise-free
-labels, occlusion included; the same threshold perception needs for a measurement). Coverage = observed frames /
-frames; Avg = mean over the five parts.
+labels, occlusion included; the same threshold perception needs for a measurement). The Body's pixels include its
+person's head and legs (a pose detector finds the hips from the legs), which the simulated detector does not measure
+it by (the torso). Coverage = observed frames / frames; Avg = mean over the five parts.
 """
 
 from __future__ import annotations

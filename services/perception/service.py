@@ -1,5 +1,6 @@
-"""Perception (one per rig): depth image + camera pose at capture time → robot self-filter by the arm model →
-per-part measurements (the rig's detector backend), safe-region visibility and a voxel-downsampled obstacle cloud.
+"""Perception (one per rig): depth image + camera pose at capture time → per-part measurements (the rig's detector
+backend, on every pixel with a depth) and, after the robot self-filter by the arm model, safe-region visibility and
+a voxel-downsampled obstacle cloud.
 Frames come from whichever camera the rig names (``frame_source``)."""
 
 from __future__ import annotations
