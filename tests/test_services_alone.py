@@ -1,68 +1,17 @@
-"""Perception, tracker and scheduler each alone on a lockstep bus, fed hand-made messages (not a whole cell)."""
+"""Tracker, scheduler and servo driver each alone on a lockstep bus, fed hand-made messages (not a whole cell)."""
 
 import numpy as np
 import pytest
+from service_bench import BODY, Bench, Q, head_angles
 
-from cease_model.parts import REST_LABEL, part_label
-from cease_runtime.bus import Node, QoS
-from cease_runtime.lockstep import LockstepTransport
+from cease_model.parts import part_label
 from cease_sim.cell import Cell
 from cease_sim.scenario import load_scenario
-
-Q = np.array([-0.8, 0.9, -1.5, 0.6, -1.57, 0.0])
-BODY = part_label(0, 0)
 
 
 @pytest.fixture(scope="module")
 def cell() -> Cell:
     return Cell(load_scenario("exp1"), error_model=False)  # the perfect detector: exact measurements
-
-
-class Bench:
-    """One service under test on a lockstep bus, with feeder nodes and a log of what it publishes."""
-
-    def __init__(self, cell: Cell, name: str, instance: str) -> None:
-        self.bus = LockstepTransport()
-        self.cell = cell
-        self.service = cell.build(name, instance, Node(self.bus, "sim", name, instance))
-        self.feeders: dict[str, Node] = {}
-
-    def feed(self, at: float, service: str, instance: str, topic: str, schema: str, body: dict) -> None:
-        node = self.feeders.setdefault(f"{service}/{instance}", Node(self.bus, "sim", service, instance))
-        self.bus.at(round(at * 1e9), lambda: node.publish(topic, schema, body, QoS.COMMAND))
-
-    def published(self, topic: str, schema: str, until: float) -> list:
-        seen: list = []
-        Node(self.bus, "sim", "test", f"w{len(self.feeders)}").subscribe(
-            "*", "*", topic, schema, seen.append, QoS.COMMAND
-        )
-        self.bus.run_until(until)
-        return seen
-
-
-def _angles(rig: str, angles) -> dict:
-    return {"rig": rig, "angles": np.asarray(angles, float), "read_ns": 0, "servo_errors": 0, "bus_faults": 0}
-
-
-def test_perception_measures_a_labelled_patch_at_its_depth(cell):
-    b = Bench(cell, "perception", "left")
-    rig = cell.description.rig("left")
-    cam = rig.camera.pinhole
-    depth = np.full((cam.height, cam.width), 2.0, np.float32)
-    labels = np.zeros((cam.height, cam.width), np.uint16)
-    labels[55:65, 75:85] = BODY  # a 10 × 10 patch at the image centre, on a wall 2 m ahead
-    labels[70:80, 75:85] = REST_LABEL  # the person's legs below it: no part's measurement
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    frame = {"rig": "left", "depth": depth, "labels": labels}
-    b.feed(0.02, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
-    obs = b.published("observations", "cease/observations/v1", 0.05)
-    assert len(obs) == 1 and obs[0].body["ids"].tolist() == [BODY]
-    rot, centre = rig.geometry.camera_pose(np.zeros(2))
-    ahead = rot.T @ (obs[0].body["positions"][0] - centre)  # in the camera frame: x forward
-    assert ahead[0] == pytest.approx(2.0 + 0.12, abs=0.02)  # the wall's depth + Body's surface offset
-    assert abs(ahead[1]) < 0.03 and abs(ahead[2]) < 0.03
-    assert obs[0].body["pixels"][0] == 100
 
 
 def _observation(rig: str, pid: int, x, var: float) -> dict:
@@ -123,22 +72,6 @@ def test_tracker_fuses_a_late_frame_at_its_capture_time_when_told(cell):
     assert measured_at(900_000_000, 1.0, 0.0) == 1.0
 
 
-def test_perception_stamps_a_delayed_detectors_output_with_the_frame_it_measured():
-    """The error model's detector answers a frame later (its 42 ms latency at 30 Hz): the observations name the
-    earlier frame's capture time, so the tracker fuses them when they were true."""
-    b = Bench(Cell(load_scenario("exp1")), "perception", "left")
-    cam = b.cell.description.rig("left").camera.pinhole
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    depth, labels = np.full((cam.height, cam.width), 2.0, np.float32), np.zeros((cam.height, cam.width), np.uint16)
-    for at in (0.02, 0.053, 0.086):
-        frame = {"rig": "left", "depth": depth, "labels": labels}
-        b.feed(at, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
-    obs = b.published("observations", "cease/observations/v1", 0.1)
-    assert [m.body["frame_stamp_ns"] for m in obs] == [20_000_000, 20_000_000, 53_000_000]
-    assert [m.stamp_ns for m in obs] == [20_000_000, 53_000_000, 86_000_000]
-
-
 def _scheduler_inputs(b: Bench, cell: Cell) -> dict:
     """Feed a free safe region and level-ish head angles for both rigs at 10 ms; returns SCEs of nobody."""
     grid = cell.grids["left"]
@@ -146,7 +79,7 @@ def _scheduler_inputs(b: Bench, cell: Cell) -> dict:
     region["source"] = np.arange(grid.size, dtype=np.int32)
     for r in ("left", "right"):
         b.feed(0.01, "tracker", "main", f"safe_region/{r}", "cease/safe_region/v1", {"rig": r, **region})
-        b.feed(0.01, "servo_driver", r, "head_angles", "cease/head_angles/v1", _angles(r, [0.0, 0.17]))
+        b.feed(0.01, "servo_driver", r, "head_angles", "cease/head_angles/v1", head_angles(r, [0.0, 0.17]))
     empty = {"ids": np.zeros(0, np.int32), **{k: np.zeros((0, 3)) for k in "xovw"}, "cov": np.zeros((0, 4, 3, 3))}
     return empty | {"u": np.zeros(0), "radius": np.zeros(0), "cpe": np.zeros(0), "cpe_total": 0.0, "frame_stamp_ns": 0}
 
@@ -163,25 +96,6 @@ def test_scheduler_plans_both_rigs_from_hand_made_inputs(cell):
         g = cell.description.rig(m.body["rig"]).geometry
         g.check_states(m.body["states"])  # within the servo limits
         assert m.body["policy"] == "cease" and len(m.body["states"]) == 11
-
-
-def test_the_detector_error_model_misses_small_people_and_delays_a_frame():
-    noisy = Cell(load_scenario("exp1"))
-    b = Bench(noisy, "perception", "left")
-    cam = noisy.description.rig("left").camera.pinhole
-    depth = np.full((cam.height, cam.width), 2.0, np.float32)
-    small, big = np.zeros((cam.height, cam.width), np.uint16), np.zeros((cam.height, cam.width), np.uint16)
-    small[58:62, 78:83] = BODY  # 4 × 5 px: a person 20 px tall at 640 columns: rarely found
-    big[20:100, 60:100] = BODY  # 80 px of person at 160 columns: 320 px at 640, Body nearly always found
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    for k in range(60):
-        frame = {"rig": "left", "depth": depth, "labels": small if k < 30 else big}
-        b.feed(0.02 + k / 30, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
-    obs = b.published("observations", "cease/observations/v1", 2.2)
-    found = [BODY in m.body["ids"].tolist() for m in obs]
-    assert len(obs) == 60
-    assert sum(found[1:31]) <= 8 and sum(found[32:]) >= 14  # p ≈ 0.07 vs 0.73 (README); frame 31 is one frame late
 
 
 def test_tracker_publishes_when_every_rig_reported_or_after_the_coalescing_window(cell):
@@ -313,40 +227,3 @@ def test_the_tracker_keeps_two_hands_apart_through_left_right_swaps(cell):
     np.testing.assert_allclose(tracks[rh].mean[:3], right, atol=0.005)
     np.testing.assert_allclose(tracks[lh].mean[:3], left, atol=0.005)
     assert b.service.gated == 0
-
-
-def test_perception_measures_a_hand_resting_on_a_link_and_keeps_it_out_of_the_cloud(cell):
-    """A hand on a link lies inside the self filter's padding: the detector still measures it (a part is a person's
-    wherever it lies), while the cloud, which the filter is for, keeps none of its points."""
-    from cease_model.raycast import render_depth
-    from services.sim_world.service import ARM_LABEL
-
-    b = Bench(cell, "perception", "left")
-    rig = cell.description.rig("left")
-    cam = rig.camera.pinhole
-    arm = cell.arm.capsule_segments(Q[None])[0]
-    angles = rig.geometry.aim(0.5 * (arm[2, :3] + arm[2, 3:6]))  # the upper arm's middle at the image centre
-    rot, centre = rig.geometry.camera_pose(angles)
-    depth, labels = render_depth(cam, rot, centre, arm, np.full(len(arm), ARM_LABEL), far=3.0)
-    hand = np.zeros(depth.shape, bool)
-    hand[cam.height // 2 - 3 : cam.height // 2 + 3, cam.width // 2 - 3 : cam.width // 2 + 3] = True
-    assert (labels[hand] == ARM_LABEL).all()  # the patch lies on the link
-    depth[hand] -= 0.01  # 1 cm in front of the link's surface: within the 3 cm padding
-    labels[hand] = part_label(0, 2)
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", _angles("left", angles))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    for k in range(3):  # a cloud every third frame
-        b.feed(
-            0.02 + 0.033 * k,
-            "sim_world",
-            "main",
-            "frame/left",
-            "cease/frame/v1",
-            {"rig": "left", "depth": depth, "labels": labels},
-        )
-    clouds: list = []
-    Node(b.bus, "sim", "test", "clouds").subscribe("*", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", clouds.append)
-    obs = b.published("observations", "cease/observations/v1", 0.15)
-    assert [o.body["ids"].tolist() for o in obs] == [[part_label(0, 2)]] * 3
-    assert obs[0].body["pixels"][0] == hand.sum()
-    assert len(clouds) == 1 and len(clouds[0].body["points"]) == 0  # the arm and the hand on it: no point
