@@ -84,10 +84,11 @@ class Perception:
         robot = self_filter_mask(
             cam, depth, rot, centre, arm_capsules(self.arm, self.q), p.padding_offset, p.padding_scale
         )
-        valid = (depth > 0) & ~robot
+        seen = depth > 0
+        valid = seen & ~robot
         # a part the detector finds is a person's, wherever it lies: a hand resting on a link sits inside the self
         # filter's padding, and the filter is for the arm's own points in the cloud and the map (README, Decisions)
-        meas = self.detector.measure(msg.body, depth, depth > 0, rot, centre)
+        meas = self.detector.measure(msg.body, depth, seen, rot, centre)
         self.stamps.append(stamp)
         measured = self.stamps[-1 - min(meas.frames_late, len(self.stamps) - 1)]  # the frame they come from
         body = {
