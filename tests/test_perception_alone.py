@@ -106,3 +106,31 @@ def test_perception_measures_a_hand_resting_on_a_link_and_keeps_it_out_of_the_cl
     assert [o.body["ids"].tolist() for o in obs] == [[part_label(0, 2)]] * 3
     assert obs[0].body["pixels"][0] == hand.sum()
     assert len(clouds) == 1 and len(clouds[0].body["points"]) == 0  # the arm and the hand on it: no point
+
+
+def test_partial_view_variance_grows_with_what_is_unseen_of_an_extended_part():
+    from cease_model.depth_processing import partial_view_variance
+
+    f2 = 100.0 * 100.0  # fx · fy
+    full = (2 * 0.05 * 0.56 + np.pi * 0.05**2) * f2 / 2.0**2  # an arm's pixels at 2 m, broadside
+    px = np.array([full, full / 2, 0.0, 2 * full, full / 2])
+    var = partial_view_variance(px, np.full(5, 2.0), np.full(5, 0.05), np.array([0.66] * 4 + [0.0]), f2, 0.3)
+    np.testing.assert_allclose(np.sqrt(var), [0.0, 0.3 * 0.5 * 0.33, 0.3 * 0.33, 0.0, 0.0])  # a hand: compact
+
+
+def test_perception_widens_a_partly_seen_bodys_covariance_and_not_a_hands(cell):
+    """The same 10 × 10 patch at 2 m labelled Body (a seventh of a torso) and right hand (all of one): the Body's
+    centroid may lie ≈ 0.3 · 0.86 · 0.41 m off its centre, the hand's only by the model floor and the spread."""
+    b = Bench(cell, "perception", "left")
+    cam = cell.description.rig("left").camera.pinhole
+    depth = np.full((cam.height, cam.width), 2.0, np.float32)
+    labels = np.zeros((cam.height, cam.width), np.uint16)
+    labels[20:30, 20:30] = BODY
+    labels[60:70, 75:85] = part_label(0, 2)
+    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", [0.0, 0.0]))
+    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    b.feed(0.02, "sim_world", "main", "frame/left", "cease/frame/v1", {"rig": "left", "depth": depth, "labels": labels})
+    (obs,) = b.published("observations", "cease/observations/v1", 0.05)
+    least = np.sqrt(np.linalg.eigvalsh(obs.body["covariances"]).min(axis=1))
+    sigma = dict(zip(obs.body["ids"].tolist(), least, strict=True))
+    assert sigma[BODY] > 0.09 and sigma[part_label(0, 2)] < 0.03

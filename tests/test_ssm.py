@@ -1,6 +1,7 @@
 """Speed and separation monitoring (ISO/TS 15066 eq. 1) and the arm driver slowing for a close SCE."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,6 +123,23 @@ def test_the_body_is_its_torso_not_a_ball_at_its_centre():
     assert _parts({"parts": [{"name": "Body", "radius": 0.16}]})[0].extent == 0.4
     with pytest.raises(ValueError, match=r"parts\.0\.extent"):
         _parts({"parts": [{"name": "Body", "radius": 0.16, "extent": -1}]})
+    with pytest.raises(ValueError, match=r"parts\.0\.length"):
+        _parts({"parts": [{"name": "Body", "radius": 0.16, "length": 3.0}]})
+
+
+def test_a_deploy_file_may_set_a_parts_extent_reach_and_length(tmp_path):
+    """The loader's ``[[parts]]`` fields are the schema's too (before: extent and reach refused by the schema)."""
+    from cease_runtime.deploy import load_deploy
+
+    shipped = (Path(__file__).resolve().parents[1] / "deploy" / "localhost.toml").read_text()
+    part = '[[parts]]\nname = "Body"\nradius = 0.16\nextent = 0.3\nreach = 0.0\nlength = {}\n'
+    path = tmp_path / "localhost.toml"
+    path.write_text(shipped + part.format(0.7))
+    (body,) = load_deploy(path).description.parts
+    assert (body.extent, body.reach, body.length) == (0.3, 0.0, 0.7)
+    path.write_text(shipped + part.format(-0.1))
+    with pytest.raises(ValueError, match="length"):
+        load_deploy(path)
 
 
 def test_directed_scale_stops_for_a_part_that_could_arrive_during_the_stop():

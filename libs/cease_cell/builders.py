@@ -122,7 +122,8 @@ def perception(a: Assembly, instance: str, node: Node) -> Perception:
     seed = a.seed * 1000 + a.cell.rig_names.index(instance)  # one error-model stream per rig and run
     rig = a.cell.rig(instance)
     offsets, radii = a.cell.part_table("surface_offset"), a.cell.part_table("radius")
-    ctx = DetectorContext(params.camera, offsets, names, radii, seed, rig.camera.rate_hz)
+    lengths = a.cell.part_table("length")
+    ctx = DetectorContext(params.camera, offsets, names, radii, lengths, seed, rig.camera.rate_hz)
     detector = registry.create(rig.detector, ctx)
     return Perception(node, params, a.arm, a.grids[instance], detector)
 

@@ -163,7 +163,11 @@ def _parts(raw: dict[str, Any]) -> tuple[Part, ...]:
         reach = float(given("reach", 0.0))
         if not 0.0 <= reach <= 3.0:
             raise ValueError(f"parts.{i}.reach: need 0–3 m from the Body's centre (0: no bound), got {reach}")
-        out.append(Part(p["name"], float(p["radius"]), float(offset), tuple(float(c) for c in rest), extent, reach))
+        length = float(given("length", 0.0))
+        if not 0.0 <= length <= 2.0:
+            raise ValueError(f"parts.{i}.length: need 0–2 m tip to tip (0: a compact part), got {length}")
+        rest_axis = tuple(float(c) for c in rest)
+        out.append(Part(p["name"], float(p["radius"]), float(offset), rest_axis, extent, reach, length))
     return tuple(out)
 
 

@@ -171,6 +171,20 @@ def _part_estimates(n, s1, s2, centre, sigma_z, offset, floor_var):  # pragma: n
     return positions, covariances
 
 
+def partial_view_variance(
+    pixels: np.ndarray, depth: np.ndarray, radius: np.ndarray, length: np.ndarray, f2: float, gain: float
+) -> np.ndarray:
+    """Per measurement, the variance (m², per axis) by which a part seen in part misleads its centroid (not in the
+    paper; README "Decisions"): a capsule ``length`` tip to tip of ``radius`` covers ``(2r(ℓ − 2r) + πr²) f² / z²``
+    pixels at ``depth`` z broadside (``f2``: ``fx · fy``); with ``pixels`` of it seen (fraction ``s ≤ 1``) the
+    centroid lies up to ``(1 − s) ℓ / 2`` off the centre, and the standard deviation is ``gain`` of that (0 for a
+    compact part, ``length`` 0)."""
+    r, ell, z = np.asarray(radius, float), np.asarray(length, float), np.maximum(np.asarray(depth, float), 0.1)
+    full = (2.0 * r * np.maximum(ell - 2.0 * r, 0.0) + np.pi * r**2) * f2 / z**2
+    seen = np.minimum(np.asarray(pixels, float) / np.maximum(full, 1.0), 1.0)
+    return np.where(ell > 0.0, (gain * (1.0 - seen) * ell / 2.0) ** 2, 0.0)
+
+
 def visible_cells(
     grid: SafeRegionGrid,
     camera: PinholeCamera,

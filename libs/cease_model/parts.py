@@ -13,7 +13,9 @@ class Part:
     """A tracked part: its SCE radius (m), how far its seen surface lies in front of its centre (m), its axis at
     rest and ``extent``: how far (m) the part reaches either way along that axis from the centre it is tracked by
     (SSM keeps that segment; the limbs between parts are :data:`LIMB_LINKS`); ``reach``: how far (m) the part's centre
-    can be from its person's Body centre (0: no bound; the tracker refuses a measurement or a track beyond it)."""
+    can be from its person's Body centre (0: no bound; the tracker refuses a measurement or a track beyond it);
+    ``length``: the part tip to tip as a camera sees it (0: compact, a hand) — the centroid of a part seen in part
+    lies off its centre by up to half of what is unseen (:func:`cease_model.depth_processing.partial_view_variance`)."""
 
     name: str
     radius: float
@@ -21,16 +23,19 @@ class Part:
     rest_axis: tuple[float, float, float] = (0.0, 0.0, -1.0)  # the limb's direction at rest (a hanging arm)
     extent: float = 0.0
     reach: float = 0.0
+    length: float = 0.0
 
 
 # the paper's five; radii of the SCEs, and the surface offset perception pushes a seen centroid back by; reach: a
 # shoulder sits about 0.3 m from the torso's centre, an elbow up to 0.35 m and a hand 0.7 m beyond it for a tall
-# adult (the simulated people: at most 0.25 m for an arm, 0.50 m for a hand from the torso's middle, training 2150–2249)
+# adult (the simulated people: at most 0.25 m for an arm, 0.50 m for a hand from the torso's middle, training
+# 2150–2249); length: a torso hips to neck with its ends (0.82 m), an arm shoulder to wrist with its ends (0.66 m) —
+# the simulated person's capsules at 1.75 m (:mod:`cease_sim.human`), about an adult's
 DEFAULT_PARTS = (
-    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4),  # the torso's middle; ± 0.4 m: about hips to crown
-    Part("RA", 0.05, 0.035, reach=0.7),
+    Part("Body", 0.16, 0.12, (0.0, 0.0, 1.0), 0.4, length=0.82),  # the torso's middle; ± 0.4 m: about hips to crown
+    Part("RA", 0.05, 0.035, reach=0.7, length=0.66),
     Part("RH", 0.05, 0.035, reach=1.0),
-    Part("LA", 0.05, 0.035, reach=0.7),
+    Part("LA", 0.05, 0.035, reach=0.7, length=0.66),
     Part("LH", 0.05, 0.035, reach=1.0),
 )
 PARTS = tuple(p.name for p in DEFAULT_PARTS)

@@ -12,7 +12,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from cease_model.camera import PinholeCamera
-from cease_model.depth_processing import PartMeasurements, part_measurements
+from cease_model.depth_processing import PartMeasurements, part_measurements, partial_view_variance
 from cease_model.detector_model import DetectorModelParams, TruthParts, apply_detector_model, person_sizes
 from cease_model.lifting import BODY_FROM_OPTICAL
 from cease_model.parts import label_part
@@ -33,6 +33,8 @@ class LabelDetectorSettings:
     model: DetectorModelParams = field(default_factory=DetectorModelParams)
     detector_width: int = 640  # px: the image the modelled detector sees (a D435's color stream; the simulated
     # label image is a low-resolution stand-in, so a person's size in pixels is scaled to this width)
+    partial_view_gain: float = 0.3  # a partly seen torso's or arm's centroid error, σ per (1 − seen) · length / 2:
+    # the Body's and arms' measurements' mean NEES / 3 pooled 0.95 on training scenes 2250–2259 (README "Decisions")
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class DetectorContext:
     surface_offset: dict[int, float]
     part_names: tuple[str, ...] = ()
     part_radius: dict[int, float] = field(default_factory=dict)
+    part_length: dict[int, float] = field(default_factory=dict)  # tip to tip (absent or 0: a compact part)
     seed: int = 0  # the detector error model's random stream (one per rig and run)
     rate_hz: float = 30.0  # the camera's frame rate (the error model's latency in whole frames)
 
@@ -55,6 +58,8 @@ class LabelDetector:
     def __init__(self, settings: LabelDetectorSettings, ctx: DetectorContext) -> None:
         if settings.min_pixels < 1:
             raise ValueError(f"min_pixels: must be ≥ 1, got {settings.min_pixels}")
+        if not 0.0 <= settings.partial_view_gain <= 2.0:
+            raise ValueError(f"partial_view_gain: need 0–2, got {settings.partial_view_gain}")
         self.settings, self.ctx = settings, ctx
         self.rng = np.random.default_rng([ctx.seed, 7])
         self.names = ctx.part_names
@@ -73,10 +78,22 @@ class LabelDetector:
             raise ValueError(f"labels: shape {labels.shape}, depth {depth.shape}")
         k = self.settings.min_pixels
         truth = part_measurements(self.ctx.camera, depth, labels, usable, rotation, centre, k, self.ctx.surface_offset)
+        truth = self.partial_view(truth, rotation, centre)
         if not self.settings.error_model:
             return truth
         self.pending.append(self.modelled(truth, labels, usable, rotation, centre))
         return replace(self.pending[0], frames_late=len(self.pending) - 1)
+
+    def partial_view(self, m: PartMeasurements, rotation: np.ndarray, centre: np.ndarray) -> PartMeasurements:
+        """``m`` with each extended part's covariance grown by what is unseen of it (:func:`partial_view_variance`)."""
+        ids, cam = m.ids.tolist(), self.ctx.camera
+        length = np.array([self.ctx.part_length.get(i, 0.0) for i in ids])
+        if not length.any():
+            return m
+        radius = np.array([self.ctx.part_radius.get(i, 0.0) for i in ids])
+        depth = (m.positions - centre) @ rotation[:, 0]  # along the optical axis (the body frame's x)
+        var = partial_view_variance(m.pixels, depth, radius, length, cam.fx * cam.fy, self.settings.partial_view_gain)
+        return replace(m, covariances=m.covariances + var[:, None, None] * np.eye(3))
 
     def modelled(
         self, truth: PartMeasurements, labels: np.ndarray, usable: np.ndarray, rotation: np.ndarray, centre: np.ndarray
