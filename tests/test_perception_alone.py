@@ -12,7 +12,7 @@ from cease_sim.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def cell() -> Cell:
-    return Cell(load_scenario("exp1"), error_model=False)  # the perfect detector: exact measurements
+    return Cell(load_scenario("exp1"), error_model=False)  # the perfect detector: exact positions
 
 
 def test_perception_measures_a_labelled_patch_at_its_depth(cell):
@@ -120,7 +120,7 @@ def test_partial_view_variance_grows_with_what_is_unseen_of_an_extended_part():
 
 def test_perception_widens_a_partly_seen_bodys_covariance_and_not_a_hands(cell):
     """The same 10 × 10 patch at 2 m labelled Body (a seventh of a torso) and right hand (all of one): the Body's
-    centroid may lie ≈ 0.3 · 0.86 · 0.41 m off its centre, the hand's only by the model floor and the spread."""
+    centroid may lie ≈ 0.3 · 0.84 · 0.41 m off its centre, the hand's only by the model floor and the spread."""
     b = Bench(cell, "perception", "left")
     cam = cell.description.rig("left").camera.pinhole
     depth = np.full((cam.height, cam.width), 2.0, np.float32)
@@ -134,3 +134,12 @@ def test_perception_widens_a_partly_seen_bodys_covariance_and_not_a_hands(cell):
     least = np.sqrt(np.linalg.eigvalsh(obs.body["covariances"]).min(axis=1))
     sigma = dict(zip(obs.body["ids"].tolist(), least, strict=True))
     assert sigma[BODY] > 0.09 and sigma[part_label(0, 2)] < 0.03
+
+
+def test_a_part_with_a_length_needs_a_radius():
+    from cease_model.camera import PinholeCamera
+    from services.perception.detectors import DetectorContext, LabelDetector, LabelDetectorSettings
+
+    ctx = DetectorContext(PinholeCamera(), {1: 0.1}, ("Body",), part_length={1: 0.8})
+    with pytest.raises(ValueError, match="part 1 has a length but no radius"):
+        LabelDetector(LabelDetectorSettings(error_model=False), ctx)

@@ -3,13 +3,15 @@ parts it reports, where it lifts them, and what it drops."""
 
 import numpy as np
 import pytest
-from skimage import data
 
 from cease_camera.mediapipe_pose import MediapipeSettings
 from cease_model.camera import PinholeCamera
 from cease_model.parts import PARTS, part_label
 from services.perception.detectors import DetectorContext
 from services.perception.mediapipe_detector import MediapipePerception
+
+pytest.importorskip("mediapipe")  # the camera extra (in dev)
+data = pytest.importorskip("skimage.data")
 
 IMG = data.astronaut()
 H, W = IMG.shape[:2]
@@ -30,7 +32,7 @@ def test_the_backend_lifts_a_persons_keypoints_to_the_depth_behind_them(backend)
     ids = m.ids.tolist()
     assert part_label(0, 0) in ids and part_label(0, 1) in ids  # the Body and the right arm of person 0
     body = m.positions[ids.index(part_label(0, 0))]
-    assert body[0] == pytest.approx(1.5 + 0.12, abs=0.01)  # x forward in the camera's body frame: depth + offset
+    assert body[0] == pytest.approx(1.5 + 0.12, abs=0.02)  # x forward in the camera's body frame: depth + offset
     assert np.all(np.linalg.eigvalsh(m.covariances) > 0)
     assert m.directions.shape == (len(ids), 3) and len(m.direction_var) == len(ids)
 

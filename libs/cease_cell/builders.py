@@ -123,7 +123,7 @@ def perception(a: Assembly, instance: str, node: Node) -> Perception:
     rig = a.cell.rig(instance)
     offsets, radii = a.cell.part_table("surface_offset"), a.cell.part_table("radius")
     lengths = a.cell.part_table("length")
-    ctx = DetectorContext(params.camera, offsets, names, radii, lengths, seed, rig.camera.rate_hz)
+    ctx = DetectorContext(params.camera, offsets, names, radii, seed, rig.camera.rate_hz, part_length=lengths)
     detector = registry.create(rig.detector, ctx)
     return Perception(node, params, a.arm, a.grids[instance], detector)
 

@@ -77,7 +77,8 @@ def part_names(parts: tuple[Part, ...], people: int) -> dict[int, str]:
 
 
 def part_table(parts: tuple[Part, ...], people: int, attribute: str) -> dict[int, Any]:
-    """``{part id: value}`` of ``attribute`` (``radius``, ``surface_offset``, ``rest_axis``) for ``people`` people."""
+    """``{part id: value}`` of ``attribute`` (a :class:`Part` field: ``radius``, ``surface_offset``, ``length``, …) for
+    ``people`` people."""
     return {part_label(i, k, len(parts)): getattr(p, attribute) for i in range(people) for k, p in enumerate(parts)}
 
 

@@ -46,9 +46,9 @@ class DetectorContext:
     surface_offset: dict[int, float]
     part_names: tuple[str, ...] = ()
     part_radius: dict[int, float] = field(default_factory=dict)
-    part_length: dict[int, float] = field(default_factory=dict)  # tip to tip (absent or 0: a compact part)
     seed: int = 0  # the detector error model's random stream (one per rig and run)
     rate_hz: float = 30.0  # the camera's frame rate (the error model's latency in whole frames)
+    part_length: dict[int, float] = field(default_factory=dict)  # tip to tip (absent or 0: a compact part)
 
 
 class LabelDetector:
@@ -60,6 +60,9 @@ class LabelDetector:
             raise ValueError(f"min_pixels: must be ≥ 1, got {settings.min_pixels}")
         if not 0.0 <= settings.partial_view_gain <= 2.0:
             raise ValueError(f"partial_view_gain: need 0–2, got {settings.partial_view_gain}")
+        bare = [i for i, ell in ctx.part_length.items() if ell > 0 and ctx.part_radius.get(i, 0.0) <= 0]
+        if bare:
+            raise ValueError(f"detector: part {bare[0]} has a length but no radius (its partial view needs both)")
         self.settings, self.ctx = settings, ctx
         self.rng = np.random.default_rng([ctx.seed, 7])
         self.names = ctx.part_names
