@@ -25,6 +25,16 @@ class Bench:
         node = self.feeders.setdefault(f"{service}/{instance}", Node(self.bus, "sim", service, instance))
         self.bus.at(round(at * 1e9), lambda: node.publish(topic, schema, body, QoS.COMMAND))
 
+    def pose(self, rig: str, angles=(0.0, 0.0)) -> None:
+        """At 10 ms: ``rig``'s head at ``angles`` and the arm still at :data:`Q` (what perception needs first)."""
+        self.feed(0.01, "servo_driver", rig, "head_angles", "cease/head_angles/v1", head_angles(rig, angles))
+        self.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+
+    def frame(self, at: float, rig: str, depth: np.ndarray, labels: np.ndarray) -> None:
+        """The sim world's frame of ``rig`` at ``at`` s."""
+        body = {"rig": rig, "depth": depth, "labels": labels}
+        self.feed(at, "sim_world", "main", f"frame/{rig}", "cease/frame/v1", body)
+
     def published(self, topic: str, schema: str, until: float) -> list:
         seen: list = []
         Node(self.bus, "sim", "test", f"w{len(self.feeders)}").subscribe(

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from service_bench import BODY, Bench, Q, head_angles
+from service_bench import BODY, Bench, Q
 
 from cease_model.parts import REST_LABEL, part_label
 from cease_runtime.bus import Node
@@ -23,10 +23,8 @@ def test_perception_measures_a_labelled_patch_at_its_depth(cell):
     labels = np.zeros((cam.height, cam.width), np.uint16)
     labels[55:65, 75:85] = BODY  # a 10 × 10 patch at the image centre, on a wall 2 m ahead
     labels[70:80, 75:85] = REST_LABEL  # the person's legs below it: no part's measurement
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    frame = {"rig": "left", "depth": depth, "labels": labels}
-    b.feed(0.02, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
+    b.pose("left")
+    b.frame(0.02, "left", depth, labels)
     obs = b.published("observations", "cease/observations/v1", 0.05)
     assert len(obs) == 1 and obs[0].body["ids"].tolist() == [BODY]
     rot, centre = rig.geometry.camera_pose(np.zeros(2))
@@ -41,12 +39,10 @@ def test_perception_stamps_a_delayed_detectors_output_with_the_frame_it_measured
     earlier frame's capture time, so the tracker fuses them when they were true."""
     b = Bench(Cell(load_scenario("exp1")), "perception", "left")
     cam = b.cell.description.rig("left").camera.pinhole
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    b.pose("left")
     depth, labels = np.full((cam.height, cam.width), 2.0, np.float32), np.zeros((cam.height, cam.width), np.uint16)
     for at in (0.02, 0.053, 0.086):
-        frame = {"rig": "left", "depth": depth, "labels": labels}
-        b.feed(at, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
+        b.frame(at, "left", depth, labels)
     obs = b.published("observations", "cease/observations/v1", 0.1)
     assert [m.body["frame_stamp_ns"] for m in obs] == [20_000_000, 20_000_000, 53_000_000]
     assert [m.stamp_ns for m in obs] == [20_000_000, 53_000_000, 86_000_000]
@@ -60,11 +56,9 @@ def test_the_detector_error_model_misses_small_people_and_delays_a_frame():
     small, big = np.zeros((cam.height, cam.width), np.uint16), np.zeros((cam.height, cam.width), np.uint16)
     small[58:62, 78:83] = BODY  # 4 × 5 px: a person 20 px tall at 640 columns: rarely found
     big[20:100, 60:100] = BODY  # 80 px of person at 160 columns: 320 px at 640, Body nearly always found
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    b.pose("left")
     for k in range(60):
-        frame = {"rig": "left", "depth": depth, "labels": small if k < 30 else big}
-        b.feed(0.02 + k / 30, "sim_world", "main", "frame/left", "cease/frame/v1", frame)
+        b.frame(0.02 + k / 30, "left", depth, small if k < 30 else big)
     obs = b.published("observations", "cease/observations/v1", 2.2)
     found = [BODY in m.body["ids"].tolist() for m in obs]
     assert len(obs) == 60
@@ -89,17 +83,9 @@ def test_perception_measures_a_hand_resting_on_a_link_and_keeps_it_out_of_the_cl
     assert (labels[hand] == ARM_LABEL).all()  # the patch lies on the link
     depth[hand] -= 0.01  # 1 cm in front of the link's surface: within the 3 cm padding
     labels[hand] = part_label(0, 2)
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", angles))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
+    b.pose("left", angles)
     for k in range(3):  # a cloud every third frame
-        b.feed(
-            0.02 + 0.033 * k,
-            "sim_world",
-            "main",
-            "frame/left",
-            "cease/frame/v1",
-            {"rig": "left", "depth": depth, "labels": labels},
-        )
+        b.frame(0.02 + 0.033 * k, "left", depth, labels)
     clouds: list = []
     Node(b.bus, "sim", "test", "clouds").subscribe("*", "*", "obstacle_cloud", "cease/obstacle_cloud/v1", clouds.append)
     obs = b.published("observations", "cease/observations/v1", 0.15)
@@ -127,9 +113,8 @@ def test_perception_widens_a_partly_seen_bodys_covariance_and_not_a_hands(cell):
     labels = np.zeros((cam.height, cam.width), np.uint16)
     labels[20:30, 20:30] = BODY
     labels[60:70, 75:85] = part_label(0, 2)
-    b.feed(0.01, "servo_driver", "left", "head_angles", "cease/head_angles/v1", head_angles("left", [0.0, 0.0]))
-    b.feed(0.01, "arm_driver", "main", "joint_state", "cease/joint_state/v1", {"q": Q, "qd": np.zeros(6)})
-    b.feed(0.02, "sim_world", "main", "frame/left", "cease/frame/v1", {"rig": "left", "depth": depth, "labels": labels})
+    b.pose("left")
+    b.frame(0.02, "left", depth, labels)
     (obs,) = b.published("observations", "cease/observations/v1", 0.05)
     least = np.sqrt(np.linalg.eigvalsh(obs.body["covariances"]).min(axis=1))
     sigma = dict(zip(obs.body["ids"].tolist(), least, strict=True))
