@@ -210,6 +210,21 @@ def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> Sampl
     return SampledTrajectory(t, traj.dt, q)
 
 
+def scale_rate_bounds(speed: np.ndarray, curve: np.ndarray, k: float, acceleration: np.ndarray) -> tuple[float, float]:
+    """The range of ``k'``, the rate of change of the speed scale ``k`` of a path followed in path time, that keeps
+    every joint's acceleration ``k' q' + k² q''`` within ``± a``: ``speed`` ``q'`` and ``curve`` ``q''`` are the
+    path's signed derivatives in path time. A path accelerating at its limit can be slowed at up to twice the limit's
+    rate (its own acceleration turned into braking), one cruising at the limit's, one braking only at what it leaves
+    spare. ``(−inf, inf)`` with no joint moving; ``(0, 0)`` where the path itself is beyond the limits at ``k``."""
+    moving = np.abs(speed) > 1e-9
+    if not moving.any():
+        return -np.inf, np.inf
+    s, c, a = speed[moving], curve[moving], acceleration[moving]
+    ends = np.stack([(-a - k * k * c) / s, (a - k * k * c) / s])
+    lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
+    return (lo, hi) if lo <= hi else (0.0, 0.0)
+
+
 def within_limits(traj: SampledTrajectory, limits: JointLimits, tolerance: float = 1.05) -> bool:
     """Whether the sampled speeds and accelerations stay within ``tolerance`` × the limits."""
     if len(traj.q) < 3:

@@ -20,7 +20,7 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.ssm import SsmParams, restart_held
-from cease_model.trajectory import SampledTrajectory
+from cease_model.trajectory import SampledTrajectory, scale_rate_bounds
 from cease_runtime.bus import Message, Node, QoS
 
 from .backend import ArmBackend
@@ -189,20 +189,19 @@ class ArmDriver:
 
     def speed_scale(self, dt: float) -> float:
         """Speed and separation monitoring: the scale SSM allows (:class:`.ssm_monitor.SsmMonitor`), held at 0 for
-        ``restart_delay`` after it stopped the arm, changing as fast as the joints' accelerations allow (rising at
-        most at ``rate``); its limit counted while the arm follows a trajectory."""
+        ``restart_delay`` after it stopped the arm, changing as fast as the joints' accelerations allow
+        (:func:`~cease_model.trajectory.scale_rate_bounds`; rising at most at ``rate``); its limit counted while the
+        arm follows a trajectory."""
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
-        path_speed = np.abs(path[1] - r.q) / dt
-        curve = np.abs(path[2] - 2 * path[1] + path[0]) / dt**2
+        speed, curve = (path[1] - r.q) / dt, (path[2] - 2 * path[1] + path[0]) / dt**2
         t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
         target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
-        if self.mode == "follow" and path_speed.max() > 0.0:  # at rest on its path nothing is lost
+        if self.mode == "follow" and np.abs(speed).max() > 0.0:  # at rest on its path nothing is lost
             self.ssm.account(dt)
         target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
-        spare = np.maximum(limits.acceleration - self.k**2 * curve, 0.0)  # (k q')' = k' q' + k² q'' within the limits
-        change = float(np.min(spare / np.maximum(path_speed, 1e-9))) * dt
-        return float(np.clip(target, self.k - change, self.k + min(change, p.rate * dt)))
+        lo, hi = scale_rate_bounds(speed, curve, self.k, limits.acceleration)
+        return float(np.clip(target, self.k + lo * dt, self.k + max(lo, min(hi, p.rate)) * dt))
 
     def check_backend(self) -> None:
         """The backend's own faults (connection, stale status, emergency stop) stop the arm until they clear."""

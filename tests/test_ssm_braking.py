@@ -1,0 +1,64 @@
+"""How fast the arm driver's speed scale may fall: every joint's acceleration ``k' q' + k² q''`` within its limit,
+so a path accelerating at its limit is slowed at once (its own acceleration turned into braking)."""
+
+import numpy as np
+import pytest
+from arm_helpers import sim_driver
+from ssm_scenes import ARM, GOAL, LIMITS, START, sces_message
+
+from cease_model.ssm import SsmParams
+from cease_model.trajectory import scale_rate_bounds, time_parameterize
+from cease_runtime.bus import Node, QoS
+from cease_runtime.lockstep import LockstepTransport
+from services.arm_driver.service import ArmDriverParams
+
+A = np.full(2, 4.0)
+
+
+@pytest.mark.parametrize(
+    ("speed", "curve", "bounds"),
+    [
+        ([1.0, 0.5], [3.6, 0.0], (-7.6, 0.4)),  # accelerating at 0.9 of the limit: braking at up to 1.9 a / q'
+        ([-1.0, 0.5], [-3.6, 0.0], (-7.6, 0.4)),  # the same, the other way round
+        ([1.0, 0.5], [0.0, 0.0], (-4.0, 4.0)),  # cruising: ± a / q' of the fastest joint
+        ([1.0, 0.5], [-3.6, 0.0], (-0.4, 7.6)),  # already braking: only what is left spare
+        ([0.0, 0.0], [3.0, 0.0], (-np.inf, np.inf)),  # at rest on the path
+        ([1.0, 1.0], [5.0, -5.0], (0.0, 0.0)),  # the path beyond the limits at this scale: keep it
+    ],
+)
+def test_scale_rate_bounds_keep_every_joints_acceleration_within_its_limit(speed, curve, bounds):
+    lo, hi = scale_rate_bounds(np.array(speed), np.array(curve), 1.0, A)
+    assert (lo, hi) == pytest.approx(bounds)
+    if np.isfinite(lo) and lo < hi:
+        for rate in (lo, hi):
+            assert np.all(np.abs(rate * np.array(speed) + np.array(curve)) <= A + 1e-9)
+
+
+def test_a_part_arriving_while_the_arm_speeds_up_slows_it_at_once():
+    """A trajectory timed by TOPP-RA accelerates at the joints' limit; a hand appears 0.3 m above the tool 0.15 s
+    into it. The scale falls as fast as braking at the limit allows, not only by the little acceleration the path
+    leaves spare: the arm is slower 0.05 s later, its joints braking within their limit (15 % over at a step: a path
+    sampled every 10 ms, followed at a fraction of its speed, changes speed where path time crosses a sample)."""
+    bus = LockstepTransport()
+    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=SsmParams()))
+    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    traj = time_parameterize(np.stack([START, GOAL]), LIMITS, 0.2)
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+
+    def hand() -> None:
+        if driver.node.now() >= 0.35:
+            x = ARM.tcp_positions(driver.backend.reading().q)[0] + [0.0, 0.0, 0.3]
+            tracker.publish("sces", "cease/sces/v1", sces_message(x[None]))
+
+    bus.every(0.01, hand)
+    speeds: list[tuple[float, float, np.ndarray]] = []
+    bus.every(0.01, lambda: speeds.append((driver.node.now(), driver.k, driver.backend.reading().qd)))
+    bus.run_until(0.6)
+    t = np.array([s[0] for s in speeds])
+    k, qd = np.array([s[1] for s in speeds]), np.array([s[2] for s in speeds])
+    fastest = np.abs(qd).max(axis=1)
+    at = int(np.searchsorted(t, 0.36))
+    assert fastest[at] > 0.3 and k[at - 2] == 1.0  # moving, and not slowed before the hand came
+    assert fastest[at + 5] < fastest[at] and k[at + 5] < 0.8  # slower within 0.05 s (the old bound: k 0.97)
+    assert np.abs(np.diff(qd[at - 1 :], axis=0)).max() / 0.01 <= LIMITS.acceleration.max() * 1.15
