@@ -191,18 +191,27 @@ def time_parameterize(path: np.ndarray, limits: JointLimits, t0: float, dt: floa
 
 def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> SampledTrajectory:
     """Stop on the geometric path of ``traj`` from time ``t`` (a category-2 stop along the path): the path speed
-    ``τ̇`` falls linearly from 1 to 0 over ``T``, so the joint acceleration is ``q″ τ̇² − q′ / T``; ``T`` is the
-    shortest with ``|q′| / T + |q″| ≤ a`` on the stretch covered (path time ``T / 2``). Returns the motion from
-    ``t``."""
+    ``τ̇`` falls linearly from 1 to 0 over ``T``, so the joint acceleration is ``q″ τ̇² − q′ / T`` with
+    ``τ̇² = 1 − 2σ / T`` at path time ``σ`` past ``t``. ``T`` is the shortest that keeps the braking within ``a`` at
+    every sample of the stretch covered (``σ ≤ T / 2``), and at least ``|q′| / a``: where the path speeds up along a
+    joint's motion (``q̃″ > 0``), ``T (a + q̃″) ≥ |q′| + 2 q̃″ σ`` — its own acceleration helps the brake at first;
+    where it slows, ``|q′| / T ≤ a − |q̃″|``, with at least ``a / 4`` left (a path braking harder than ``3a / 4`` lets
+    the brake exceed ``a`` by the difference). Returns the motion from ``t``."""
     qd = np.abs(traj.velocity(t))
     if not qd.any():
         return SampledTrajectory(t, traj.dt, traj(t))
-    brake = float(np.max(qd / limits.acceleration))
-    for _ in range(3):
-        ahead = traj(t + np.arange(-1, int(np.ceil(0.5 * brake / traj.dt)) + 2) * traj.dt)
-        qdd = np.abs(np.diff(ahead, 2, axis=0)).max(axis=0) / traj.dt**2
-        spare = np.maximum(limits.acceleration - qdd, 0.25 * limits.acceleration)
-        brake = float(np.max(qd / spare))
+    a, dt = limits.acceleration, traj.dt
+    brake = shortest = float(np.max(qd / a))
+    for _ in range(10):  # T grows with the stretch it must cover: until the stretch checked covers T / 2
+        rows = int(np.ceil(0.5 * brake / dt)) + 1
+        ahead = traj(t + np.arange(-1, rows + 1) * dt)
+        speed = (ahead[2:] - ahead[:-2]) / (2 * dt)  # q′ at t, t + dt, …
+        along = np.diff(ahead, 2, axis=0) / dt**2 * np.sign(speed)  # q″ along the motion there
+        sigma = np.arange(rows)[:, None] * dt
+        need = (np.abs(speed) + 2 * np.maximum(along, 0.0) * sigma) / np.maximum(a + along, 0.25 * a)
+        brake = max(float(need.max()), shortest)
+        if int(np.ceil(0.5 * brake / dt)) + 1 <= rows:
+            break
     n = max(int(np.ceil(brake / traj.dt)), 1)
     tau = np.minimum(np.arange(n + 1) * traj.dt, brake)  # the last step ends at T, where the path speed reaches 0
     travelled = tau - 0.5 * tau**2 / brake  # path time covered at speed 1 − τ/T, at most T / 2
@@ -215,14 +224,15 @@ def scale_rate_bounds(speed: np.ndarray, curve: np.ndarray, k: float, accelerati
     every joint's acceleration ``k' q' + k² q''`` within ``± a``: ``speed`` ``q'`` and ``curve`` ``q''`` are the
     path's signed derivatives in path time. A path accelerating at its limit can be slowed at up to twice the limit's
     rate (its own acceleration turned into braking), one cruising at the limit's, one braking only at what it leaves
-    spare. ``(−inf, inf)`` with no joint moving; ``(0, 0)`` where the path itself is beyond the limits at ``k``."""
+    spare. Keeping ``k`` is always allowed: where the path itself is beyond the limits at ``k`` it is the path's own
+    excess, never a reason to speed up or to brake past the limit. ``(−inf, inf)`` with no joint moving."""
     moving = np.abs(speed) > 1e-9
     if not moving.any():
         return -np.inf, np.inf
     s, c, a = speed[moving], curve[moving], acceleration[moving]
     ends = np.stack([(-a - k * k * c) / s, (a - k * k * c) / s])
     lo, hi = float(ends.min(axis=0).max()), float(ends.max(axis=0).min())
-    return (lo, hi) if lo <= hi else (0.0, 0.0)
+    return (min(lo, 0.0), max(hi, 0.0)) if lo <= hi else (0.0, 0.0)
 
 
 def within_limits(traj: SampledTrajectory, limits: JointLimits, tolerance: float = 1.05) -> bool:

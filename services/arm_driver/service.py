@@ -194,14 +194,14 @@ class ArmDriver:
         arm follows a trajectory."""
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
-        speed, curve = (path[1] - r.q) / dt, (path[2] - 2 * path[1] + path[0]) / dt**2
+        speed, curve = (path[1] - path[0]) / dt, (path[2] - 2 * path[1] + path[0]) / dt**2
         t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
         target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
         if self.mode == "follow" and np.abs(speed).max() > 0.0:  # at rest on its path nothing is lost
             self.ssm.account(dt)
         target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
         lo, hi = scale_rate_bounds(speed, curve, self.k, limits.acceleration)
-        return float(np.clip(target, self.k + lo * dt, self.k + max(lo, min(hi, p.rate)) * dt))
+        return float(np.clip(target, max(self.k + lo * dt, 0.0), min(self.k + min(hi, p.rate) * dt, 1.0)))
 
     def check_backend(self) -> None:
         """The backend's own faults (connection, stale status, emergency stop) stop the arm until they clear."""
