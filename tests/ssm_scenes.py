@@ -5,7 +5,7 @@ import numpy as np
 from arm_helpers import sim_driver
 
 from cease_model.arm import load_jaka_zu7
-from cease_model.trajectory import JointLimits, min_jerk_segment
+from cease_model.trajectory import JointLimits, SampledTrajectory, min_jerk_segment
 from cease_runtime.bus import Node, QoS
 from cease_runtime.lockstep import LockstepTransport
 from services.arm_driver.service import ArmDriver, ArmDriverParams
@@ -31,21 +31,27 @@ def sces_message(x: np.ndarray, v: np.ndarray | None = None, sigma: float = 0.01
     return body | {"radius": np.full(n, 0.05), "cpe": np.zeros(n), "cpe_total": 0.0, "frame_stamp_ns": 0}
 
 
-def sweep(params: ArmDriverParams, sces: dict, cloud: np.ndarray | None = None) -> tuple[ArmDriver, list, list]:
-    """The sweep with ``sces`` and, if given, the points ``cloud`` seen by rig ``left``: the driver, its speed
-    scale every 50 ms and the ``arm_status`` bodies it published."""
+def following(params: ArmDriverParams, traj: SampledTrajectory) -> tuple[LockstepTransport, ArmDriver, Node]:
+    """A simulated arm's driver at ``START`` handed ``traj`` by the planner at 0.2 s: the bus, the driver and the
+    tracker's node (to publish SCEs from)."""
     bus = LockstepTransport()
     driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, params)
     tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
+    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
+    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    return bus, driver, tracker
+
+
+def sweep(params: ArmDriverParams, sces: dict, cloud: np.ndarray | None = None) -> tuple[ArmDriver, list, list]:
+    """The sweep with ``sces`` and, if given, the points ``cloud`` seen by rig ``left``: the driver, its speed
+    scale every 50 ms and the ``arm_status`` bodies it published."""
+    bus, driver, tracker = following(params, min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2))
     bus.every(0.033, lambda: tracker.publish("sces", "cease/sces/v1", sces))
     if cloud is not None:
         camera = Node(bus, "t", "perception", "left")
         seen = {"rig": "left", "points": cloud.astype(np.float32)}
         seen |= {"camera_position": np.array([0.0, 0.5, 0.3]), "frame_stamp_ns": 0}
         bus.every(0.1, lambda: camera.publish("obstacle_cloud", "cease/obstacle_cloud/v1", seen))
-    traj = min_jerk_segment(START, GOAL, 2.0, LIMITS, 0.2)
-    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
-    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
     scales: list[float] = []
     bus.every(0.05, lambda: scales.append(driver.k))
     statuses: list[dict] = []

@@ -4,13 +4,10 @@ acceleration turned into braking)."""
 
 import numpy as np
 import pytest
-from arm_helpers import sim_driver
-from ssm_scenes import ARM, GOAL, LIMITS, START, sces_message
+from ssm_scenes import ARM, GOAL, LIMITS, START, following, sces_message
 
 from cease_model.ssm import SsmParams
 from cease_model.trajectory import brake_along, scale_rate_bounds, time_parameterize
-from cease_runtime.bus import Node, QoS
-from cease_runtime.lockstep import LockstepTransport
 from services.arm_driver.service import ArmDriverParams
 
 A = np.full(2, 4.0)
@@ -44,12 +41,8 @@ def test_a_part_arriving_while_the_arm_speeds_up_slows_it_at_once():
     leaves spare: the arm is slower 0.05 s later, its joints braking within their limit (15 % over at a step: a path
     sampled every 10 ms, followed at a fraction of its speed, changes speed where path time crosses a sample; 12 %
     seen), and the scale stays within [0, 1]."""
-    bus = LockstepTransport()
-    driver = sim_driver(Node(bus, "t", "arm_driver", "main"), ARM, START, LIMITS, ArmDriverParams(ssm=SsmParams()))
-    tracker, planner = Node(bus, "t", "tracker", "main"), Node(bus, "t", "arm_planner", "main")
     traj = time_parameterize(np.stack([START, GOAL]), LIMITS, 0.2)
-    body = {"id": 1, "kind": "original", "segment": 0, "t0_ns": 200_000_000, "dt": traj.dt, "q": traj.q}
-    bus.at(200_000_000, lambda: planner.publish("trajectory", "cease/arm_trajectory/v1", body, QoS.COMMAND))
+    bus, driver, tracker = following(ArmDriverParams(ssm=SsmParams()), traj)
 
     def hand() -> None:
         if driver.node.now() >= 0.35:

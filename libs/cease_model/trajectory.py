@@ -202,18 +202,19 @@ def brake_along(traj: SampledTrajectory, t: float, limits: JointLimits) -> Sampl
         return SampledTrajectory(t, traj.dt, traj(t))
     a, dt = limits.acceleration, traj.dt
     brake = shortest = float(np.max(qd / a))
+    rows = int(np.ceil(0.5 * brake / dt)) + 1
     for _ in range(10):  # T grows with the stretch it must cover: until the stretch checked covers T / 2
-        rows = int(np.ceil(0.5 * brake / dt)) + 1
         ahead = traj(t + np.arange(-1, rows + 1) * dt)
         speed = (ahead[2:] - ahead[:-2]) / (2 * dt)  # q′ at t, t + dt, …
         along = np.diff(ahead, 2, axis=0) / dt**2 * np.sign(speed)  # q″ along the motion there
         sigma = np.arange(rows)[:, None] * dt
         need = (np.abs(speed) + 2 * np.maximum(along, 0.0) * sigma) / np.maximum(a + along, 0.25 * a)
         brake = max(float(need.max()), shortest)
-        if int(np.ceil(0.5 * brake / dt)) + 1 <= rows:
+        checked, rows = rows, int(np.ceil(0.5 * brake / dt)) + 1
+        if rows <= checked:
             break
-    n = max(int(np.ceil(brake / traj.dt)), 1)
-    tau = np.minimum(np.arange(n + 1) * traj.dt, brake)  # the last step ends at T, where the path speed reaches 0
+    n = max(int(np.ceil(brake / dt)), 1)
+    tau = np.minimum(np.arange(n + 1) * dt, brake)  # the last step ends at T, where the path speed reaches 0
     travelled = tau - 0.5 * tau**2 / brake  # path time covered at speed 1 − τ/T, at most T / 2
     q = traj(t + travelled)
     return SampledTrajectory(t, traj.dt, q)
