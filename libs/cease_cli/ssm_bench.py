@@ -1,6 +1,7 @@
 """``cease bench ssm``: the arm driver's 100 Hz speed and separation monitoring step (directed form) with the depth
-points of ``SsmParams.clouds`` — ms per step for clouds of N points (the driver's: the scale and what limits it;
-``scale only``: without the limit), and ms per cloud or SCE message (which part owns each point, the step's
+points of ``SsmParams.clouds`` — ms per step for clouds of N points (the driver's: the scale and what limits it, with
+the stopping time from the speed it allows; ``present stop``: from the present speed, the step before; ``scale
+only``: that without the limit), and ms per cloud or SCE message (which part owns each point, the step's
 envelopes). In a source tree the step as it was before (``tests/ssm_reference.py``: every
 point an envelope of one list, the owners in numpy) is timed in the same run on the same inputs in alternating
 order, and the scales and owners compared.
@@ -66,13 +67,14 @@ def owners_only(point_owners: Any, points: np.ndarray, seg: np.ndarray, grown: n
     return point_owners(points, seg, grown), None
 
 
-def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
+def shipped(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: Any, p: Any) -> float:
     """The arm driver's step as ``SsmMonitor.scale`` takes it in the directed form: the cloud's envelopes now (the
     points captured ``age`` before 0), the directed scale and what limits it (the limit's kind, a table lookup, left
-    out)."""
+    out); ``t_s`` a ``StopTime`` (the driver's) or a number (the stop from the present speed)."""
     from cease_model.ssm_directed import directed_inputs, directed_limit
 
-    return directed_limit(*directed_inputs(*cloud.at(0.0), caps, ahead, DT, t_s, p), t_s, p).scale
+    longest = t_s(1.0) if callable(t_s) else t_s
+    return directed_limit(*directed_inputs(*cloud.at(0.0), caps, ahead, DT, longest, p), t_s, p).scale
 
 
 def scale_only(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: Any) -> float:
@@ -85,6 +87,7 @@ def scale_only(cloud: Any, caps: np.ndarray, ahead: np.ndarray, t_s: float, p: A
 def run_ssm(args: argparse.Namespace) -> int:
     from cease_model.arm import load_jaka_zu7
     from cease_model.ssm import SsmParams
+    from cease_model.ssm_directed import StopTime
 
     from .perception_bench import percentiles
     from .references import source_tree_module
@@ -120,13 +123,14 @@ def run_ssm(args: argparse.Namespace) -> int:
             qd = np.array([1.0 * np.cos(k * DT * 1.25), 0, 0, 0, 0, 0])
             caps, ahead = arm.capsules_at(q), arm.capsules_at(q + qd * DT)
             t_s = p.onset + float(np.max(np.abs(qd)) / 4.0)
-            forms = {"shipped": partial(shipped, cloud, caps, ahead, t_s, p)}
+            forms = {"driver": partial(shipped, cloud, caps, ahead, StopTime(p.onset, 0 * qd, np.abs(qd) / 4.0), p)}
+            forms["present stop"] = partial(shipped, cloud, caps, ahead, t_s, p)
             forms["scale only"] = partial(scale_only, cloud, caps, ahead, t_s, p)
             if ref is not None:
                 forms["reference"] = partial(ref.step, envelopes, points, age, owner, caps, ahead, DT, t_s, p)
             scales = timed(forms, times, k)
-            differ += len(set(scales.values())) > 1
-            limited += scales["shipped"] < 1.0
+            differ += len({v for form, v in scales.items() if form != "driver"}) > 1
+            limited += scales["driver"] < 1.0
         out[str(n)] = {
             "owned": int((owner >= 0).sum()),
             **{f"{form.replace(' ', '_')}_step_ms": percentiles(t) for form, t in times.items()},
@@ -140,7 +144,8 @@ def run_ssm(args: argparse.Namespace) -> int:
         return 0
     print(f"SSM step with cloud points, {args.steps} steps per size (ms p50 / p99; reference: the step before)")
     for n, f in out.items():
-        line = f"  {n:>6s} points ({f['owned']:5d} a part's): step {_pair(f, 'shipped_step_ms')}"
+        line = f"  {n:>6s} points ({f['owned']:5d} a part's): step {_pair(f, 'driver_step_ms')}"
+        line += f", from the present stop {_pair(f, 'present_stop_step_ms')}"
         line += f", the scale only {_pair(f, 'scale_only_step_ms')}"
         if ref is not None:
             line += f", reference {_pair(f, 'reference_step_ms')}; per cloud {_pair(f, 'shipped_cloud_ms')}"

@@ -8,8 +8,9 @@ Two forms: the standard's default (one ``v_h`` = 1.6 m/s for everyone, the faste
 *directed* form the standard allows when the person's speed is monitored: per tracked part, ``v_h`` its speed toward
 the arm (tracked, plus ``k_σ`` standard deviations) which may still rise at ``a_h`` up to EN ISO 13855's 2 m/s within
 ``T_r + T_s``, ``v_r`` the arm's speed toward that part, ``Z_d`` grown by ``k_σ`` position standard deviations, and
-``T_s`` the arm's stopping time at its present speed (the constant-deceleration brake of the driver) plus an onset
-(its computation: :mod:`.ssm_directed`).
+``T_s`` the arm's stopping time (the constant-deceleration brake of the driver) plus an onset — in the arm driver,
+from the speed the scale allows, the largest scale whose own stop eq. 1 allows (its computation:
+:mod:`.ssm_directed`, ``consistent_scale``).
 
 With ``clouds``, the depth points near the arm count too — the measured surface where a track is off, a hand the
 detector missed: a point inside a part's grown envelope as that part's surface, moving with it (the measured
@@ -46,7 +47,7 @@ class SsmParams:
     z: float = 0.05
     rate: float = 0.5  # 1/s: how fast the speed scale may rise again (within the joints' limits; it falls as fast
     # as they allow)
-    onset: float = 0.05  # s: from the decision to the brake acting (directed form: T_s = onset + the present stop)
+    onset: float = 0.05  # s: from the decision to the brake acting (directed form: T_s = onset + the brake)
     directed: bool = False  # v_h and v_r per tracked part, toward each other (module docstring)
     a_h: float = 5.0  # m/s²: how fast a part may speed up toward the arm (directed form)
     v_max: float = 2.0  # m/s: the fastest a hand moves (EN ISO 13855), where the speed-up ends

@@ -103,7 +103,7 @@ def directed_inputs(
 @dataclass(frozen=True)
 class SsmLimit:
     """What holds the directed form's scale below 1 at one step: ``scale`` (:func:`directed_scale`), ``bare`` (the
-    same with every standard deviation 0: the rest is what the tracks' uncertainty costs), the limiting row of
+    same stop's with every standard deviation 0: the rest is what the tracks' uncertainty costs), the limiting row of
     :func:`directed_inputs` (−1 when nothing limits) and its separation ``gap`` (m; inf when nothing limits)."""
 
     scale: float
@@ -112,16 +112,80 @@ class SsmLimit:
     gap: float
 
 
+@dataclass(frozen=True)
+class StopTime:
+    """The arm's stopping time ``T_s`` as a function of the speed scale ``k`` it is given: ``onset`` plus the
+    constant-deceleration brake of its fastest joint from ``k`` times the path's speed, ``max_j (base_j + k full_j)``
+    — ``full`` the path's speed over the joint's acceleration limit (s), ``base`` what the arm's measured speed
+    exceeds its command by, over the same (a real arm lags; 0 for one that follows exactly)."""
+
+    onset: float
+    base: np.ndarray
+    full: np.ndarray
+
+    def __call__(self, k: float) -> float:
+        return self.onset + float(np.max(self.base + k * self.full, initial=0.0))
+
+
+def consistent_scale(
+    d: np.ndarray,
+    v_h: np.ndarray,
+    v_r: np.ndarray,
+    sigma_x: np.ndarray,
+    sigma_v: np.ndarray,
+    t_s: StopTime,
+    p: SsmParams,
+    iterations: int = 10,
+) -> tuple[float, int]:
+    """The largest speed scale ``k`` in [0, 1] that eq. 1 allows with the stopping time of the arm moving at ``k``
+    (``directed_scale(…, T_s(k)) ≥ k``), and the row that allows no more (−1 at 1). The scale eq. 1 allows falls as
+    ``T_s`` grows and ``T_s`` grows with ``k``, so ``k`` lies between the scales of the longest stop ``T_s(1)`` and
+    the shortest ``T_s(0)``, and is found by bisection between them (to ``2^−iterations`` from below) on the rows
+    whose scale at the longest stop is below the bracket's top (no other can stop it). With ``T_s`` from the present
+    speed instead, a part within the arm's reach that it passes by flips the scale between 0 (stopping from the
+    present speed takes too long) and 1 (from the slower speed that brings about, it does not): a limit cycle at the
+    control rate. A row that gives no number (NaN) allows nothing."""
+    unknown = np.isnan(np.stack([d, v_h, v_r, sigma_x, sigma_v])).any(axis=0)
+    if unknown.any() or np.isnan(t_s(1.0)):
+        return 0.0, int(np.argmax(unknown)) if unknown.any() else -1
+    longest = directed_scales(d, v_h, v_r, sigma_x, sigma_v, t_s(1.0), p)
+    if longest.min(initial=1.0) >= 1.0:
+        return 1.0, -1
+    rows = np.flatnonzero(longest < 1.0)
+    inputs = [np.asarray(a)[rows] for a in (d, v_h, v_r, sigma_x, sigma_v)]
+    shortest = directed_scales(*inputs, t_s(0.0), p)
+    lo, hi = float(longest.min()), min(float(shortest.min()), 1.0)  # allowed; and above it nothing is
+    if hi <= lo:
+        return lo, int(rows[np.argmin(shortest)])
+    keep = longest[rows] <= hi  # a row allowing more than hi at the longest stop allows every k ≤ hi
+    rows, inputs, hi = rows[keep], [a[keep] for a in inputs], min(hi + 2.0**-iterations, 1.0)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if directed_scales(*inputs, t_s(mid), p).min() >= mid else (lo, mid)
+    return lo, int(rows[np.argmin(directed_scales(*inputs, t_s(hi), p))])
+
+
 def directed_limit(
-    d: np.ndarray, v_h: np.ndarray, v_r: np.ndarray, sigma_x: np.ndarray, sigma_v: np.ndarray, t_s: float, p: SsmParams
+    d: np.ndarray,
+    v_h: np.ndarray,
+    v_r: np.ndarray,
+    sigma_x: np.ndarray,
+    sigma_v: np.ndarray,
+    t_s: float | StopTime,
+    p: SsmParams,
 ) -> SsmLimit:
-    """:func:`directed_scale` of :func:`directed_inputs`' rows with the row that sets it and the scale without the
-    standard deviations."""
-    scales = directed_scales(d, v_h, v_r, sigma_x, sigma_v, t_s, p)
-    zero = np.zeros(len(scales))
+    """:func:`directed_scale` of :func:`directed_inputs`' rows — with a :class:`StopTime`, :func:`consistent_scale`'s
+    (the arm driver's) —, the row that sets it and the scale the same stop allows without the standard deviations."""
+    if isinstance(t_s, StopTime):
+        scale, row = consistent_scale(d, v_h, v_r, sigma_x, sigma_v, t_s, p)
+        t_s = t_s(scale)
+    else:
+        scales = directed_scales(d, v_h, v_r, sigma_x, sigma_v, t_s, p)
+        scale = float(np.min(scales, initial=1.0))
+        row = int(np.argmin(scales)) if scale < 1.0 else -1
+    zero = np.zeros(len(d))
     bare = float(np.min(directed_scales(d, v_h, v_r, zero, zero, t_s, p), initial=1.0))
-    row = int(np.argmin(scales)) if len(scales) and scales.min() < 1.0 else -1
-    return SsmLimit(float(np.min(scales, initial=1.0)), bare, row, float(d[row]) if row >= 0 else float("inf"))
+    return SsmLimit(scale, bare, row, float(d[row]) if row >= 0 else float("inf"))
 
 
 def envelope_rows(ids: np.ndarray, links: tuple[tuple[int, int], ...], owner: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -20,6 +20,7 @@ import numpy as np
 
 from cease_model.arm import ArmModel
 from cease_model.ssm import SsmParams, restart_held
+from cease_model.ssm_directed import StopTime
 from cease_model.trajectory import SampledTrajectory, scale_rate_bounds
 from cease_runtime.bus import Message, Node, QoS
 
@@ -188,14 +189,16 @@ class ArmDriver:
         self.mode, self.reason = "braking", reason
 
     def speed_scale(self, dt: float) -> float:
-        """Speed and separation monitoring: the scale SSM allows (:class:`.ssm_monitor.SsmMonitor`), held at 0 for
+        """Speed and separation monitoring: the scale SSM allows (:class:`.ssm_monitor.SsmMonitor`) with the stopping
+        time from the speed it allows (:class:`~cease_model.ssm_directed.StopTime`), held at 0 for
         ``restart_delay`` after it stopped the arm, changing as fast as the joints' accelerations allow
         (:func:`~cease_model.trajectory.scale_rate_bounds`; rising at most at ``rate``); its limit counted while the
         arm follows a trajectory."""
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
         speed, curve = (path[1] - path[0]) / dt, (path[2] - 2 * path[1] + path[0]) / dt**2
-        t_s = p.onset + float(np.max(np.abs(r.qd) / limits.acceleration))  # the brake from the present speed
+        excess = np.maximum(np.abs(r.qd) - self.k * np.abs(speed), 0.0)  # a real arm slows behind its command
+        t_s = StopTime(p.onset, excess / limits.acceleration, np.abs(speed) / limits.acceleration)  # the brake from k
         target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
         if self.mode == "follow" and np.abs(speed).max() > 0.0:  # at rest on its path nothing is lost
             self.ssm.account(dt)

@@ -21,7 +21,7 @@ from cease_model.ssm import (
     speed_scale,
     with_cloud_points,
 )
-from cease_model.ssm_directed import LIMITS, SsmLimit, directed_inputs, directed_limit, envelope_rows
+from cease_model.ssm_directed import LIMITS, SsmLimit, StopTime, directed_inputs, directed_limit, envelope_rows
 
 from .clouds import CloudPoints
 
@@ -98,12 +98,14 @@ class SsmMonitor:
             self._envelopes = (key, cloud, envelope_rows(ids, self.links, owners))
         return self._envelopes[1], self._envelopes[2]
 
-    def scale(self, caps: np.ndarray, ahead: np.ndarray, dt: float, t_s: float, now: float) -> float:
+    def scale(self, caps: np.ndarray, ahead: np.ndarray, dt: float, t_s: StopTime, now: float) -> float:
         """The scale SSM allows the arm moving ``caps`` → ``ahead`` (capsules) in ``dt`` at full speed and stopping
-        in ``t_s`` (directed form; the standard form: one ``v_h``, the fastest link point), and what limits it."""
+        in ``t_s`` at the scale it is given (directed form, :func:`~cease_model.ssm_directed.consistent_scale`; the
+        standard form: one ``v_h``, the fastest link point), and what limits it."""
         if self.p.directed:
             cloud, (kinds, _) = self.envelopes(now)
-            self.limit = directed_limit(*directed_inputs(*cloud.at(now), caps, ahead, dt, t_s, self.p), t_s, self.p)
+            rows = directed_inputs(*cloud.at(now), caps, ahead, dt, t_s(1.0), self.p)  # within the longest stop's reach
+            self.limit = directed_limit(*rows, t_s, self.p)
             self.kind = LIMITS[kinds[self.limit.row]] if self.limit.row >= 0 else ""
             return self.limit.scale
         moved = (ahead[:, :6] - caps[:, :6]).reshape(-1, 2, 3)  # both ends of every link
