@@ -28,7 +28,8 @@ def test_bench_ssm_times_the_step_against_the_step_before(capsys):
     assert figures["owners_same"] and figures["scales_differing"] == 0  # the same decisions, to the last bit
     assert 0 < figures["owned"] < 600  # points of the tracked person's parts and of no one's
     assert (
-        figures["shipped_step_ms"]["p99"] >= figures["shipped_step_ms"]["p50"] >= 0
+        figures["driver_step_ms"]["p99"] >= figures["driver_step_ms"]["p50"] >= 0
+        and "present_stop_step_ms" in figures
         and "reference_step_ms" in figures
         and "scale_only_step_ms" in figures
     )
