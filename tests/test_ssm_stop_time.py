@@ -43,6 +43,15 @@ def test_the_consistent_scale_is_the_largest_its_own_stopping_time_allows(seed):
     assert k >= directed_scale(*inputs, t_s(1.0), P)  # never below what braking from full speed allows
 
 
+def test_the_row_reported_is_the_first_to_block():
+    """Row 1 (the arm passing by) blocks from 8e-4 above the scale, row 2 (closing) from 1e-4: row 2 is the reason
+    (a review's case: the deepest below the bracket's top was reported)."""
+    t_s = StopTime(0.05, np.zeros(6), np.array([3.9, 2.1, 2.2, 1.7, 3.7, 0.4]))
+    inputs = [np.array(a) for a in ([0.59, 0.3, 0.57], [0.1, 0.15, 0.88], [1.16, 0.0, 0.54], [0, 0.04, 0.05])]
+    k, row = consistent_scale(*inputs, np.array([0.08, 0.0, 0.05]), t_s, P)
+    assert k == pytest.approx(0.0459, abs=1e-3) and row == 2
+
+
 def test_a_constant_stopping_time_gives_eq_1s_scale():
     inputs = rows(np.random.default_rng(0), 5)
     fixed = directed_limit(*inputs, 0.2, P)

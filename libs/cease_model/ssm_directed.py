@@ -138,13 +138,13 @@ def consistent_scale(
     iterations: int = 10,
 ) -> tuple[float, int]:
     """The largest speed scale ``k`` in [0, 1] that eq. 1 allows with the stopping time of the arm moving at ``k``
-    (``directed_scale(…, T_s(k)) ≥ k``), and the row that allows no more (−1 at 1). The scale eq. 1 allows falls as
-    ``T_s`` grows and ``T_s`` grows with ``k``, so ``k`` lies between the scales of the longest stop ``T_s(1)`` and
-    the shortest ``T_s(0)``, and is found by bisection between them (to ``2^−iterations`` from below) on the rows
-    whose scale at the longest stop is below the bracket's top (no other can stop it). With ``T_s`` from the present
-    speed instead, a part within the arm's reach that it passes by flips the scale between 0 (stopping from the
-    present speed takes too long) and 1 (from the slower speed that brings about, it does not): a limit cycle at the
-    control rate. A row that gives no number (NaN) allows nothing."""
+    (``directed_scale(…, T_s(k)) ≥ k``), and the row that allows no more (the first to block above it; −1 at 1).
+    The scale eq. 1 allows falls as ``T_s`` grows and ``T_s`` grows with ``k``, so ``k`` lies between the scales of
+    the longest stop ``T_s(1)`` and the shortest ``T_s(0)``, and is found by bisection between them (to
+    ``2^−iterations`` from below) on the rows whose scale at the longest stop is below the bracket's top (no other
+    can stop it). With ``T_s`` from the present speed instead, a part within the arm's reach that it passes by flips
+    the scale between 0 (stopping from the present speed takes too long) and 1 (from the slower speed that brings
+    about, it does not): a limit cycle at the control rate. A row that gives no number (NaN) allows nothing."""
     unknown = np.isnan(np.stack([d, v_h, v_r, sigma_x, sigma_v])).any(axis=0)
     if unknown.any() or np.isnan(t_s(1.0)):
         return 0.0, int(np.argmax(unknown)) if unknown.any() else -1
@@ -162,7 +162,8 @@ def consistent_scale(
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if directed_scales(*inputs, t_s(mid), p).min() >= mid else (lo, mid)
-    return lo, int(rows[np.argmin(directed_scales(*inputs, t_s(hi), p))])
+    blocking = directed_scales(*inputs, t_s(hi), p) < hi  # of these, the one nearest to blocking at lo ends it
+    return lo, int(rows[np.argmin(np.where(blocking, directed_scales(*inputs, t_s(lo), p), np.inf))])
 
 
 def directed_limit(
