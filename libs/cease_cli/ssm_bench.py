@@ -123,7 +123,11 @@ def run_ssm(args: argparse.Namespace) -> int:
             qd = np.array([1.0 * np.cos(k * DT * 1.25), 0, 0, 0, 0, 0])
             caps, ahead = arm.capsules_at(q), arm.capsules_at(q + qd * DT)
             t_s = p.onset + float(np.max(np.abs(qd)) / 4.0)
-            forms = {"driver": partial(shipped, cloud, caps, ahead, StopTime(p.onset, 0 * qd, np.abs(qd) / 4.0), p)}
+            forms = {
+                "driver": partial(
+                    shipped, cloud, caps, ahead, StopTime(p.onset, np.zeros_like(qd), np.abs(qd) / 4.0), p
+                )
+            }
             forms["present stop"] = partial(shipped, cloud, caps, ahead, t_s, p)
             forms["scale only"] = partial(scale_only, cloud, caps, ahead, t_s, p)
             if ref is not None:

@@ -159,11 +159,17 @@ def consistent_scale(
         return lo, int(rows[np.argmin(shortest)])
     keep = longest[rows] <= hi  # a row allowing more than hi at the longest stop allows every k ≤ hi
     rows, inputs, hi = rows[keep], [a[keep] for a in inputs], min(hi + 2.0**-iterations, 1.0)
+    at_lo = at_hi = None  # the rows' scales at the bracket's ends, once evaluated there
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if directed_scales(*inputs, t_s(mid), p).min() >= mid else (lo, mid)
-    blocking = directed_scales(*inputs, t_s(hi), p) < hi  # of these, the one nearest to blocking at lo ends it
-    return lo, int(rows[np.argmin(np.where(blocking, directed_scales(*inputs, t_s(lo), p), np.inf))])
+        at_mid = directed_scales(*inputs, t_s(mid), p)
+        if at_mid.min() >= mid:
+            lo, at_lo = mid, at_mid
+        else:
+            hi, at_hi = mid, at_mid
+    at_lo = directed_scales(*inputs, t_s(lo), p) if at_lo is None else at_lo
+    at_hi = directed_scales(*inputs, t_s(hi), p) if at_hi is None else at_hi
+    return lo, int(rows[np.argmin(np.where(at_hi < hi, at_lo, np.inf))])  # of those blocking at hi, the nearest at lo
 
 
 def directed_limit(
