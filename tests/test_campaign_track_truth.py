@@ -5,7 +5,7 @@ import pytest
 
 from cease_runtime.bus import Message, Node
 from cease_runtime.lockstep import LockstepTransport
-from cease_sim.campaign.track_truth import DT, FIELDS, TrackCalibration, pooled, text
+from cease_sim.campaign.track_truth import DT, FIELDS, TrackCalibration, near_text, pooled, pooled_near, text
 from cease_sim.human import PARTS, part_label
 from cease_sim.scenario import load_scenario, part_centres
 
@@ -62,3 +62,42 @@ def test_a_track_claiming_no_uncertainty_is_judged_finite():
     metric.on_sces(Message("k", "cease/sces/v1", 1, 3_000_000_000, "tracker", sces))
     figures = pooled([metric.summary()])["RH"]
     assert np.isfinite(figures["x_rms"]) and figures["x_beyond_2"] == 1.0  # 1 cm off a σ of 0 (taken as 1 µm)
+
+
+def test_parts_near_the_arm_are_guarded_by_the_nearest_track_of_any_label(arm):
+    scenario = load_scenario("handover")
+    n = len(scenario.people) * len(PARTS)
+    metric = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "track"), scenario, n, arm)
+    metric.q = np.zeros(6)
+    caps = arm.capsules_at(metric.q)
+    tip, radius = caps[-1, 3:6], caps[-1, 6]
+    up = np.array([0.0, 0.0, 1.0])
+    near_a, near_b, far = (tip + (radius + h) * up for h in (0.1, 0.25, 1.0))  # above the last link's end
+    truth = np.array([near_a, near_b, far, [np.nan] * 3])
+    tracks = np.array([near_a + np.array([0.03, 0.04, 0.0]), near_b + np.array([0.2, 0.0, 0.0])])
+    metric.guard(truth, tracks)  # 5 cm off the first; 20 cm off the second: no guard
+    assert metric.near == pytest.approx([2, 1, 0.05, 0.0025])
+    near = pooled_near([metric.summary(), metric.summary()])
+    assert near == {"parts": 4, "unguarded": 0.5, "error_m": 0.05, "error_rms_m": 0.05}
+    assert "4 part-instants, 50.0 % with no track within 0.15 m; the nearest track's error 5.0 cm" in near_text(
+        "cease", near
+    )
+    assert pooled_near([metric.summary(), {}]) is None
+
+
+def test_the_guard_is_counted_at_each_sces_message_once_the_arm_has_a_state(arm):
+    scenario = load_scenario("handover")
+    n = len(scenario.people) * len(PARTS)
+    node = Node(LockstepTransport(), "sim", "experiment", "track")
+    metric = TrackCalibration(node, scenario, n, arm)
+    x = part_centres(scenario, 3.0, n)
+    msg = Message("k", "cease/sces/v1", 1, 3_000_000_000, "tracker", _sces([1], x[:1], np.zeros((1, 3)), 0.05, 0.2))
+    metric.on_sces(msg)
+    assert metric.near.sum() == 0  # no joint state yet
+    metric.on_joint_state(Message("k", "cease/joint_state/v1", 1, 0, "arm_driver", {"q": np.zeros(6)}))
+    metric.on_sces(msg)
+    caps = arm.capsules_at(np.zeros(6))
+    from cease_model.geometry import capsule_clearance
+
+    present = x[np.isfinite(x).all(axis=1)]
+    assert metric.near[0] == int((capsule_clearance(present, caps) < 0.3).sum())

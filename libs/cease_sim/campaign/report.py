@@ -14,6 +14,7 @@ from .metrics import pooled_seconds, seconds_text
 from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
+from .track_truth import near_text, pooled_near
 from .track_truth import pooled as pooled_track_calibration
 from .track_truth import text as track_calibration_text
 
@@ -92,6 +93,7 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,
         "wall_s_per_scene": round(float(np.mean([r["wall_s"] for r in runs])), 1),
         "track_calibration": pooled_track_calibration(runs),
+        "near_arm_tracking": pooled_near(runs),
         "ssm_lost_s_per_scene": pooled_seconds(runs, "ssm_lost_s"),
         "mode_s_per_scene": pooled_seconds(runs, "mode_s"),
         "held_by_s_per_scene": pooled_seconds(runs, "held_by_s"),
@@ -211,6 +213,8 @@ def text_table(report: dict[str, Any]) -> str:
     for name, p in report["policies"].items():
         if p.get("track_calibration"):
             lines.append(track_calibration_text(name, p["track_calibration"]))
+        if p.get("near_arm_tracking"):
+            lines.append(near_text(name, p["near_arm_tracking"]))
         if p.get("mode_s_per_scene"):
             lines.append(seconds_text(name, "the arm driver's time by mode", p["mode_s_per_scene"]))
         if p.get("held_by_s_per_scene"):

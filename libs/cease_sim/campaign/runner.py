@@ -145,7 +145,7 @@ def run_job(job: Job) -> dict[str, Any]:
         observers["contact"] = lambda node: ContactMetric(node, scenario, cell.arm)
         observers["coverage"] = lambda node: CoverageMetric(node, n_parts, cell.min_pixels)
         observers["ssm_truth"] = lambda node: for_cell(node, scenario, cell)
-        observers["track_truth"] = lambda node: TrackCalibration(node, scenario, n_parts)
+        observers["track_truth"] = lambda node: TrackCalibration(node, scenario, n_parts, cell.arm)
     start = time.perf_counter()
     run = run_lockstep(cell, job.duration, observers)
     rejected = rejected_by_service(run.status)

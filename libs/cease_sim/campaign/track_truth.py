@@ -4,7 +4,11 @@ covariance's position and velocity blocks — what SSM's ``k_sigma σ`` margins,
 calibrated tracker the rms is about 1 and ≈ 4.6 % of the axes lie beyond 2σ; above 1 the tracker is surer than it is
 right, and SSM's margins are thinner than they claim. Truth as in :mod:`.diagnose` and :mod:`.ssm_truth`: the
 scenario's part centres (the mean of a part's capsule axis ends), velocities by their central difference over
-±:data:`DT` (the oracle's)."""
+±:data:`DT` (the oracle's).
+
+Beside it, how well the parts that matter most are guarded: at the same instants, every part whose centre is within
+:data:`NEAR` of the arm (the last joint state's capsules) and whether some track — of any label: SSM and the planner
+keep away from every SCE, whoever's — lies within :data:`GUARD` of it, and how far the nearest one is."""
 
 from __future__ import annotations
 
@@ -13,14 +17,19 @@ from typing import Any
 
 import numpy as np
 
+from cease_model.arm import ArmModel
+from cease_model.geometry import capsule_clearance
 from cease_model.parts import PARTS, label_part
-from cease_runtime.bus import Message, Node
+from cease_runtime.bus import Message, Node, QoS
 
 from ..scenario import Scenario, part_centres
 
 DT = 0.01  # s: the truth's velocity is its centre's change from this long before the SCEs' time to this long after
 BEYOND = 2.0  # σ: the share of axes farther off than this is reported (4.6 % for a Gaussian)
 FIELDS = ("axes", "x_sq", "x_beyond", "v_sq", "v_beyond")  # per part name: the sums pooled over runs
+NEAR = 0.3  # m: a part this near the arm's surface is one SSM and the planner must have a track of
+GUARD = 0.15  # m: a track this near it guards it (diagnose's ``track_error``)
+NEAR_FIELDS = ("parts", "unguarded", "error", "error_sq")  # the near parts' sums: error of the nearest guarding track
 
 
 @dataclass
@@ -30,10 +39,20 @@ class TrackCalibration:
     node: Node
     scenario: Scenario
     n_parts: int
+    arm: ArmModel | None = None  # for the near parts' guard (none: not measured)
     sums: dict[str, np.ndarray] = field(default_factory=lambda: {name: np.zeros(len(FIELDS)) for name in PARTS})
+    near: np.ndarray = field(default_factory=lambda: np.zeros(len(NEAR_FIELDS)))
+    q: np.ndarray | None = None  # the last joint state
 
     def __post_init__(self) -> None:
         self.node.subscribe("tracker", "main", "sces", "cease/sces/v1", self.on_sces)
+        if self.arm is not None:
+            self.node.subscribe(
+                "arm_driver", "main", "joint_state", "cease/joint_state/v1", self.on_joint_state, QoS.COMMAND
+            )
+
+    def on_joint_state(self, msg: Message) -> None:
+        self.q = np.asarray(msg.body["q"], float)
 
     def on_sces(self, msg: Message) -> None:
         """Judge every SCE of a part the scenario has (centre finite) at the message's time."""
@@ -49,10 +68,24 @@ class TrackCalibration:
             z_v = (b["v"][k] - v[pid - 1]) / sd[2]
             row = (3, z_x @ z_x, np.sum(np.abs(z_x) > BEYOND), z_v @ z_v, np.sum(np.abs(z_v) > BEYOND))
             self.sums[PARTS[label_part(pid)[1]]] += row
+        if self.arm is not None and self.q is not None:
+            self.guard(x, np.asarray(b["x"], float).reshape(-1, 3))
+
+    def guard(self, truth: np.ndarray, tracked: np.ndarray) -> None:
+        """Count the parts within :data:`NEAR` of the arm, those with no track within :data:`GUARD`, and the
+        nearest guarding track's error."""
+        present = truth[np.isfinite(truth).all(axis=1)]
+        close = present[capsule_clearance(present, self.arm.capsules_at(self.q)) < NEAR]
+        if not len(close):
+            return
+        gap = np.linalg.norm(close[:, None] - tracked[None], axis=-1).min(axis=1, initial=np.inf)
+        guarded = gap[gap < GUARD]
+        self.near += (len(close), len(close) - len(guarded), guarded.sum(), guarded @ guarded)
 
     def summary(self) -> dict[str, Any]:
         """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
-        return {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
+        out = {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
+        return out | ({"near_arm_tracking": [round(float(s), 4) for s in self.near]} if self.arm is not None else {})
 
 
 def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None]] | None:
@@ -76,6 +109,33 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None
         }
 
     return {name: figures(s) for name, s in per.items()}
+
+
+def pooled_near(runs: list[dict[str, Any]]) -> dict[str, float | int | None] | None:
+    """The parts within :data:`NEAR` of the arm over ``runs``: how many part-instants, the share with no track within
+    :data:`GUARD`, and the guarding tracks' mean and rms error (m); ``None`` if some run was made before it was
+    measured."""
+    if not runs or any("near_arm_tracking" not in r for r in runs):
+        return None
+    n, unguarded, err, err_sq = np.sum([r["near_arm_tracking"] for r in runs], axis=0)
+    guarded = n - unguarded
+    return {
+        "parts": int(n),
+        "unguarded": round(float(unguarded / n), 4) if n else None,
+        "error_m": round(float(err / guarded), 4) if guarded else None,
+        "error_rms_m": round(float(np.sqrt(err_sq / guarded)), 4) if guarded else None,
+    }
+
+
+def near_text(policy: str, near: dict[str, Any]) -> str:
+    """One line per policy: the near parts' guard (:func:`pooled_near`)."""
+    if not near["parts"]:
+        return f"{policy:7s} parts within {NEAR:g} m of the arm: none"
+    error = "–" if near["error_m"] is None else f"{100 * near['error_m']:.1f} cm (rms {100 * near['error_rms_m']:.1f})"
+    return (
+        f"{policy:7s} parts within {NEAR:g} m of the arm: {near['parts']} part-instants, "
+        f"{100 * near['unguarded']:.1f} % with no track within {GUARD:g} m; the nearest track's error {error}"
+    )
 
 
 def text(policy: str, calibration: dict[str, dict[str, Any]]) -> str:
