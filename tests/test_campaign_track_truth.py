@@ -65,23 +65,37 @@ def test_a_track_claiming_no_uncertainty_is_judged_finite():
 
 
 def test_parts_near_the_arm_are_guarded_by_the_nearest_track_of_any_label(arm):
+    from cease_model.geometry import capsule_clearance
+
     scenario = load_scenario("handover")
     n = len(scenario.people) * len(PARTS)
     metric = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "track"), scenario, n, arm)
     metric.q = np.zeros(6)
     caps = arm.capsules_at(metric.q)
-    tip, radius = caps[-1, 3:6], caps[-1, 6]
     up = np.array([0.0, 0.0, 1.0])
-    near_a, near_b, far = (tip + (radius + h) * up for h in (0.1, 0.25, 1.0))  # above the last link's end
-    truth = np.array([near_a, near_b, far, [np.nan] * 3])
-    tracks = np.array([near_a + np.array([0.03, 0.04, 0.0]), near_b + np.array([0.2, 0.0, 0.0])])
-    metric.guard(truth, tracks)  # 5 cm off the first; 20 cm off the second: no guard
-    assert metric.near == pytest.approx([2, 1, 0.05, 0.0025])
-    near = pooled_near([metric.summary(), metric.summary()])
-    assert near == {"parts": 4, "unguarded": 0.5, "error_m": 0.05, "error_rms_m": 0.05}
-    assert "4 part-instants, 50.0 % with no track within 0.15 m; the nearest track's error 5.0 cm" in near_text(
-        "cease", near
-    )
+    above = caps[-1, 3:6] + caps[-1, 6] * up  # on the last link's end, straight up from it
+
+    def at(clearance: float) -> np.ndarray:  # the point above the end that far from the arm's surface
+        lo, hi = 0.0, 2.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if capsule_clearance(above + mid * up, caps) < clearance else (lo, mid)
+        return above + lo * up
+
+    inside, edge, outside = at(0.1), at(0.29), at(0.31)  # NEAR 0.3 m: the first two count
+    truth = np.array([inside, edge, outside, [np.nan] * 3])
+    side = np.array([1.0, 0.0, 0.0])
+    metric.guard(truth, np.array([inside + 0.14 * side, edge + 0.16 * side, outside + side]))  # GUARD 0.15 m
+    assert metric.near == pytest.approx([2, 1, 0.14, 0.14**2])
+    other = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "other"), scenario, n, arm)
+    other.q = metric.q
+    other.guard(np.array([inside, edge]), np.array([inside + 0.02 * side, edge + 0.04 * side]))
+    other.guard(np.array([inside]), np.zeros((0, 3)))  # no track at all: unguarded
+    assert other.near == pytest.approx([3, 1, 0.06, 0.02**2 + 0.04**2])
+    near = pooled_near([metric.summary(), other.summary()])  # pooled over part-instants, not averaged per run
+    assert near == {"parts": 5, "unguarded": 0.4, "error_m": 0.0667, "error_rms_m": round(np.sqrt(0.0216 / 3), 4)}
+    text = near_text("cease", near)
+    assert "5 part-instants, 40.0 % with no track within 0.15 m; the others' nearest track 6.7 cm (rms 8.5) off" in text
     assert pooled_near([metric.summary(), {}]) is None
 
 

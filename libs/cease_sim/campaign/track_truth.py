@@ -8,7 +8,8 @@ scenario's part centres (the mean of a part's capsule axis ends), velocities by 
 
 Beside it, how well the parts that matter most are guarded: at the same instants, every part whose centre is within
 :data:`NEAR` of the arm (the last joint state's capsules) and whether some track — of any label: SSM and the planner
-keep away from every SCE, whoever's — lies within :data:`GUARD` of it, and how far the nearest one is."""
+keep away from every SCE, whoever's — lies within :data:`GUARD` of it, and for those guarded how far the nearest
+one is (a distance capped at :data:`GUARD`, not the part's own track's error)."""
 
 from __future__ import annotations
 
@@ -27,9 +28,9 @@ from ..scenario import Scenario, part_centres
 DT = 0.01  # s: the truth's velocity is its centre's change from this long before the SCEs' time to this long after
 BEYOND = 2.0  # σ: the share of axes farther off than this is reported (4.6 % for a Gaussian)
 FIELDS = ("axes", "x_sq", "x_beyond", "v_sq", "v_beyond")  # per part name: the sums pooled over runs
-NEAR = 0.3  # m: a part this near the arm's surface is one SSM and the planner must have a track of
+NEAR = 0.3  # m: a part whose centre is this near the arm's surface is one SSM and the planner must have a track of
 GUARD = 0.15  # m: a track this near it guards it (diagnose's ``track_error``)
-NEAR_FIELDS = ("parts", "unguarded", "error", "error_sq")  # the near parts' sums: error of the nearest guarding track
+NEAR_FIELDS = ("parts", "unguarded", "error", "error_sq")  # sums; error: a guarded part's distance to its nearest track
 
 
 @dataclass
@@ -85,7 +86,7 @@ class TrackCalibration:
     def summary(self) -> dict[str, Any]:
         """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
         out = {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
-        return out | ({"near_arm_tracking": [round(float(s), 4) for s in self.near]} if self.arm is not None else {})
+        return out | ({"near_arm_tracking": [round(float(s), 6) for s in self.near]} if self.arm is not None else {})
 
 
 def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None]] | None:
@@ -113,8 +114,8 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None
 
 def pooled_near(runs: list[dict[str, Any]]) -> dict[str, float | int | None] | None:
     """The parts within :data:`NEAR` of the arm over ``runs``: how many part-instants, the share with no track within
-    :data:`GUARD`, and the guarding tracks' mean and rms error (m); ``None`` if some run was made before it was
-    measured."""
+    :data:`GUARD`, and the guarded parts' mean and rms distance to their nearest track (m); ``None`` if some run was
+    made before it was measured."""
     if not runs or any("near_arm_tracking" not in r for r in runs):
         return None
     n, unguarded, err, err_sq = np.sum([r["near_arm_tracking"] for r in runs], axis=0)
@@ -134,7 +135,7 @@ def near_text(policy: str, near: dict[str, Any]) -> str:
     error = "–" if near["error_m"] is None else f"{100 * near['error_m']:.1f} cm (rms {100 * near['error_rms_m']:.1f})"
     return (
         f"{policy:7s} parts within {NEAR:g} m of the arm: {near['parts']} part-instants, "
-        f"{100 * near['unguarded']:.1f} % with no track within {GUARD:g} m; the nearest track's error {error}"
+        f"{100 * near['unguarded']:.1f} % with no track within {GUARD:g} m; the others' nearest track {error} off"
     )
 
 
