@@ -197,10 +197,11 @@ class ArmDriver:
         p, r, limits = self.p.ssm, self.backend.reading(), self.backend.limits
         path = self.backend.ahead(dt, 2)  # at full speed: the scale applies to this
         speed, curve = (path[1] - path[0]) / dt, (path[2] - 2 * path[1] + path[0]) / dt**2
-        excess = np.maximum(np.abs(r.qd) - self.k * np.abs(speed), 0.0)  # a real arm slows behind its command
-        t_s = StopTime(p.onset, excess / limits.acceleration, np.abs(speed) / limits.acceleration)  # the brake from k
+        pace = np.abs(speed)
+        excess = np.maximum(np.abs(r.qd) - self.k * pace, 0.0)  # a real arm slows behind its command
+        t_s = StopTime(p.onset, excess / limits.acceleration, pace / limits.acceleration)  # the brake from k
         target = self.ssm.scale(self.arm.capsules_at(r.q), self.arm.capsules_at(path[1]), dt, t_s, self.node.now())
-        if self.mode == "follow" and np.abs(speed).max() > 0.0:  # at rest on its path nothing is lost
+        if self.mode == "follow" and pace.max() > 0.0:  # at rest on its path nothing is lost
             self.ssm.account(dt)
         target, self.clear_since = restart_held(target, self.k, self.clear_since, self.node.now(), p.restart_delay)
         lo, hi = scale_rate_bounds(speed, curve, self.k, limits.acceleration)

@@ -73,8 +73,8 @@ class TrackCalibration:
             self.guard(x, np.asarray(b["x"], float).reshape(-1, 3))
 
     def guard(self, truth: np.ndarray, tracked: np.ndarray) -> None:
-        """Count the parts within :data:`NEAR` of the arm, those with no track within :data:`GUARD`, and the
-        nearest guarding track's error."""
+        """Count the parts within :data:`NEAR` of the arm, those with no track within :data:`GUARD`, and the guarded
+        ones' distances to their nearest track."""
         present = truth[np.isfinite(truth).all(axis=1)]
         close = present[capsule_clearance(present, self.arm.capsules_at(self.q)) < NEAR]
         if not len(close):
