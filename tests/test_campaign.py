@@ -179,8 +179,13 @@ def test_report_totals_and_worst_scenes(tmp_path):
     assert table[0]["stopped_s"] == 0.5
     assert report["worst"][0]["seed"] == 5 and "--seed 5 --policies cease --duration 4" in report["worst"][0]["replay"]
     assert "near_misses_moving" not in p  # runs measured before near misses were: none made up
+    assert "near_parts" not in table[0]  # nor the near parts' guard
     runs[2] |= {"near_misses_moving": 3, "near_moving_s": 0.2}
     runs[3] |= {"near_misses_moving": 0, "near_moving_s": 0.0}
-    p = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)[0]["policies"]["cease"]
+    runs[2] |= {"near_arm_tracking": [12.0, 3.0, 0.5, 0.05]}
+    runs[3] |= {"near_arm_tracking": [0.0, 0.0, 0.0, 0.0]}
+    report, table = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)
+    p = report["policies"]["cease"]
+    assert [(r["near_parts"], r["near_unguarded"]) for r in table] == [(12, 3), (0, 0)]
     assert p["near_misses_moving"] == 3 and p["scenes_with_near_misses_moving"] == 1
     assert p["near_moving_s_per_scene"] == pytest.approx(0.1) and p["near_misses_moving_per_scene_ci95"][0] > 0

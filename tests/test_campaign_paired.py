@@ -60,6 +60,21 @@ def test_near_misses_are_paired_when_every_row_measured_them():
     assert "near_misses_moving" not in paired(table, "cease", "fixed")
 
 
+def test_near_parts_unguarded_are_pooled_per_policy_and_paired_by_scene():
+    table = _table()
+    assert "near_unguarded" not in paired(table, "cease", "fixed")
+    for r in table:  # CEASE: 1 of 10 part-instants unguarded per scene; fixed: 3 of 10 on scene 0, 0 of 30 elsewhere
+        cease, first = r["policy"] == "cease", r["seed"] == 0
+        r["near_parts"], r["near_unguarded"] = (10, 1) if cease else ((10, 3) if first else (30, 0))
+    c = paired(table, "cease", "fixed")
+    assert c["near_unguarded"] == [pytest.approx(6 / 60), pytest.approx(3 / 160, abs=1e-4)]
+    gap = c["near_unguarded_gap"]  # shares of the pooled instants, not a mean of per-scene shares (+0.05)
+    assert gap["diff"] == pytest.approx(6 / 60 - 3 / 160, abs=1e-4) and gap["ci95"][0] < gap["diff"] < gap["ci95"][1]
+    assert "near parts unguarded 10.0 % vs 1.9 %, +8.1 [" in text({"fixed": c})
+    table[1]["near_parts"] = ""  # a row read from an older runs.csv
+    assert "near_unguarded" not in paired(table, "cease", "fixed")
+
+
 def test_comparisons_pair_only_scenes_both_ran_and_need_the_policy():
     table = _table()
     assert comparisons([r for r in table if r["policy"] == "fixed"]) == {}

@@ -63,7 +63,10 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     assert (tmp_path / "scenes" / "scene-10000.toml").exists()
     assert {r.name for r in (tmp_path / "runs").iterdir()} == {"10000-reference.json", "10000-static.json"}
     with (tmp_path / "runs.csv").open() as f:
-        assert [r["policy"] for r in csv.DictReader(f)] == ["static"]
+        (row,) = list(csv.DictReader(f))
+    assert row["policy"] == "static"  # and the run's near parts' guard, for `experiment compare` to pair
+    near = json.loads((tmp_path / "runs" / "10000-static.json").read_text())["near_arm_tracking"]
+    assert (int(row["near_parts"]), int(row["near_unguarded"])) == (near[0], near[1])
     assert all((tmp_path / name).exists() for name in ("summary.csv", "table.txt", "contacts.png", "calibration.png"))
     assert report["worst"][0]["replay"].startswith("cease experiment campaign --n 1 --seed 10000 --policies static")
 

@@ -73,7 +73,27 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
         "coverage_avg_by_family": families,
         **{k: v for count, seconds, _ in EVENT_LABELS for k, v in events(pa, pb, count, seconds).items()},
+        **near_guard(pa, pb),
     }
+
+
+def _share_gap(unguarded_a: np.ndarray, parts_a: np.ndarray, unguarded_b: np.ndarray, parts_b: np.ndarray) -> float:
+    if not parts_a.sum() or not parts_b.sum():
+        return float("nan")
+    return float(unguarded_a.sum() / parts_a.sum() - unguarded_b.sum() / parts_b.sum())
+
+
+def near_guard(pa: list[Row], pb: list[Row]) -> dict[str, Any]:
+    """The share of the near parts' instants with no track near them (:mod:`.track_truth`), each policy's over all
+    its scenes, and their difference with the scenes resampled together (none when some row was measured before
+    it was, e.g. pooled with an older campaign, or a policy had no part near the arm)."""
+    if any(r.get(k) in (None, "") for r in pa + pb for k in ("near_parts", "near_unguarded")):
+        return {}
+    cols = tuple(np.array([float(r[k]) for r in rows]) for rows in (pa, pb) for k in ("near_unguarded", "near_parts"))
+    if not cols[1].sum() or not cols[3].sum():
+        return {}
+    shares = [round(float(cols[0].sum() / cols[1].sum()), 4), round(float(cols[2].sum() / cols[3].sum()), 4)]
+    return {"near_unguarded": shares, "near_unguarded_gap": _rounded(_share_gap(*cols), bootstrap(cols, _share_gap))}
 
 
 def alone(a: np.ndarray, b: np.ndarray) -> tuple[int, int]:
@@ -105,9 +125,10 @@ def comparisons(table: list[Row], policy: str = "cease") -> dict[str, dict[str, 
     return {other: paired(table, policy, other) for other in names if other != policy}
 
 
-def interval(d: dict[str, Any], digits: int = 3) -> str:
-    """A paired difference and its interval as text: ``+0.012 [+0.001, +0.024]``."""
-    return f"{d['diff']:+.{digits}f} [{d['ci95'][0]:+.{digits}f}, {d['ci95'][1]:+.{digits}f}]"
+def interval(d: dict[str, Any], digits: int = 3, scale: float = 1.0) -> str:
+    """A paired difference and its interval as text, times ``scale`` (100: in points): ``+0.012 [+0.001, +0.024]``."""
+    diff, (low, high) = (scale * d["diff"], [scale * x for x in d["ci95"]])
+    return f"{diff:+.{digits}f} [{low:+.{digits}f}, {high:+.{digits}f}]"
 
 
 def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
@@ -129,6 +150,9 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
                     f" vs {c[f'{count}_scenes_alone'][1]} (sign test p {c[f'{count}_sign_test_p']:.3f}); s per scene "
                     f"{f(c[f'{seconds}_per_scene'])}"
                 )
+        if "near_unguarded" in c:
+            (a, b), gap = c["near_unguarded"], f(c["near_unguarded_gap"], 1, 100)
+            lines.append(f"             near parts unguarded {100 * a:.1f} % vs {100 * b:.1f} %, {gap} points")
     return "\n".join(lines)
 
 

@@ -22,7 +22,8 @@ ROW_FIELDS = [
     *("seed", "family", "task", "policy", "contacts_moving", "contact_moving_s", "contacts_stopped"),
     *("contact_stopped_s", "first_contact_s", "min_separation_m", "stopped_s", "held_s", "segments"),
     *("reference_segments", "productivity", "coverage_avg", "replans", "stops", "near_misses_moving"),
-    *("near_moving_s", "ssm_violations", "ssm_violation_s", "rejected_total", "wall_s"),
+    *("near_moving_s", "ssm_violations", "ssm_violation_s", "near_parts", "near_unguarded", "rejected_total"),
+    "wall_s",
 ]
 
 
@@ -43,9 +44,18 @@ def rows(scenes: list[dict[str, Any]], runs: list[dict[str, Any]], policies: lis
                     "reference_segments": ref["segments"],
                     "productivity": round(r["segments"] / ref["segments"], 4) if ref["segments"] else None,
                     "coverage_avg": r["coverage"]["Avg"],
+                    **near_counts(r),
                 }
             )
     return out
+
+
+def near_counts(run: dict[str, Any]) -> dict[str, float]:
+    """A run's near parts' guard (:mod:`.track_truth`) as row fields: ``near_parts``, the part-instants within
+    ``NEAR`` of the arm, and ``near_unguarded``, those with no track within ``GUARD``; none for a run from before it
+    was measured."""
+    near = run.get("near_arm_tracking")
+    return {} if near is None else {"near_parts": int(near[0]), "near_unguarded": int(near[1])}
 
 
 def _ci(pair: tuple[float, float]) -> list[float]:

@@ -20,6 +20,7 @@ from .paired import interval, paired
 from .report import rows as table_rows
 from .runner import REFERENCE, Job, run_all
 from .scenes import EVALUATION_START, FAMILIES, split, write_scene
+from .track_truth import pooled_near
 
 MIN_PRODUCTIVITY = 0.8
 
@@ -50,6 +51,7 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
         "productivity": round(sum(r["segments"] for r in runs) / ref, 4) if ref else None,
         "coverage_avg": round(float(np.mean([r["coverage"]["Avg"] for r in runs])), 4),
         "families": {k: round(float(np.mean(v)), 4) for k, v in sorted(fam.items())},
+        **({"near_unguarded": near["unguarded"]} if (near := pooled_near(runs)) else {}),
     }
 
 
@@ -96,6 +98,9 @@ def sweep_line(row: dict[str, Any]) -> str:
     if "paired_vs_first" not in row:
         return line
     c = row["paired_vs_first"]
+    if "near_unguarded_gap" in c:  # in points of the share of near part-instants with no track near them
+        gap = interval(c["near_unguarded_gap"], 1, 100)
+        line += f"; near parts unguarded {100 * row['near_unguarded']:.1f} % ({gap} points)"
     return line + (
         f"\n      against the first setting: productivity {interval(c['productivity'])}, coverage "
         f"{interval(c['coverage_avg'])}; "
