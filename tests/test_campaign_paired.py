@@ -65,13 +65,24 @@ def test_near_parts_unguarded_are_pooled_per_policy_and_paired_by_scene():
     assert "near_unguarded" not in paired(table, "cease", "fixed")
     for r in table:  # CEASE: 1 of 10 part-instants unguarded per scene; fixed: 3 of 10 on scene 0, 0 of 30 elsewhere
         cease, first = r["policy"] == "cease", r["seed"] == 0
-        r["near_parts"], r["near_unguarded"] = (10, 1) if cease else ((10, 3) if first else (30, 0))
+        parts, unguarded = (10, 1) if cease else ((10, 3) if first else (30, 0))
+        r["near_parts"], r["near_unguarded"] = str(parts), str(unguarded)  # as runs.csv gives them
     c = paired(table, "cease", "fixed")
     assert c["near_unguarded"] == [pytest.approx(6 / 60), pytest.approx(3 / 160, abs=1e-4)]
     gap = c["near_unguarded_gap"]  # shares of the pooled instants, not a mean of per-scene shares (+0.05)
     assert gap["diff"] == pytest.approx(6 / 60 - 3 / 160, abs=1e-4) and gap["ci95"][0] < gap["diff"] < gap["ci95"][1]
     assert "near parts unguarded 10.0 % vs 1.9 %, +8.1 [" in text({"fixed": c})
+    for r in table:  # fixed leaves one more of 10 unguarded than CEASE on every scene, whatever CEASE's count
+        r["near_parts"] = 10
+        r["near_unguarded"] = r["seed"] % 3 + (r["policy"] == "fixed")
+    gap = paired(table, "cease", "fixed")["near_unguarded_gap"]  # resampled together: the difference never varies
+    assert gap["diff"] == pytest.approx(-0.1) and gap["ci95"] == pytest.approx([-0.1, -0.1])
+    kept = table[1]["near_parts"]
     table[1]["near_parts"] = ""  # a row read from an older runs.csv
+    assert "near_unguarded" not in paired(table, "cease", "fixed")
+    table[1]["near_parts"] = kept
+    for r in (r for r in table if r["policy"] == "fixed"):  # a policy with no part near the arm: no share
+        r["near_parts"] = r["near_unguarded"] = 0
     assert "near_unguarded" not in paired(table, "cease", "fixed")
 
 

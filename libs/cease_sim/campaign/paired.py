@@ -77,22 +77,25 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
     }
 
 
+def _share(unguarded: np.ndarray, parts: np.ndarray) -> float:
+    return float(unguarded.sum() / parts.sum()) if parts.sum() else float("nan")
+
+
 def _share_gap(unguarded_a: np.ndarray, parts_a: np.ndarray, unguarded_b: np.ndarray, parts_b: np.ndarray) -> float:
-    if not parts_a.sum() or not parts_b.sum():
-        return float("nan")
-    return float(unguarded_a.sum() / parts_a.sum() - unguarded_b.sum() / parts_b.sum())
+    return _share(unguarded_a, parts_a) - _share(unguarded_b, parts_b)
 
 
 def near_guard(pa: list[Row], pb: list[Row]) -> dict[str, Any]:
-    """The share of the near parts' instants with no track near them (:mod:`.track_truth`), each policy's over all
-    its scenes, and their difference with the scenes resampled together (none when some row was measured before
-    it was, e.g. pooled with an older campaign, or a policy had no part near the arm)."""
+    """The share of the near parts' instants with no track near them (:mod:`.track_truth`), each policy's over the
+    scenes both ran (its instants pooled), and their difference with the scenes resampled together — a resample in
+    which a policy has no near part gives no difference and is left out of the interval. None when some row is from
+    before the guard was measured (e.g. pooled with an older campaign) or a policy had no part near the arm."""
     if any(r.get(k) in (None, "") for r in pa + pb for k in ("near_parts", "near_unguarded")):
         return {}
     cols = tuple(np.array([float(r[k]) for r in rows]) for rows in (pa, pb) for k in ("near_unguarded", "near_parts"))
     if not cols[1].sum() or not cols[3].sum():
         return {}
-    shares = [round(float(cols[0].sum() / cols[1].sum()), 4), round(float(cols[2].sum() / cols[3].sum()), 4)]
+    shares = [round(_share(*cols[:2]), 4), round(_share(*cols[2:]), 4)]
     return {"near_unguarded": shares, "near_unguarded_gap": _rounded(_share_gap(*cols), bootstrap(cols, _share_gap))}
 
 

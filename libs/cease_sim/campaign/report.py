@@ -50,7 +50,7 @@ def rows(scenes: list[dict[str, Any]], runs: list[dict[str, Any]], policies: lis
     return out
 
 
-def near_counts(run: dict[str, Any]) -> dict[str, float]:
+def near_counts(run: dict[str, Any]) -> dict[str, int]:
     """A run's near parts' guard (:mod:`.track_truth`) as row fields: ``near_parts``, the part-instants within
     ``NEAR`` of the arm, and ``near_unguarded``, those with no track within ``GUARD``; none for a run from before it
     was measured."""

@@ -5,8 +5,8 @@ Each setting is ranked by the targets in order: fewest contacts with the arm mov
 the no-people reference, then the worst family's visible coverage, then the mean coverage (:func:`rank_key`); the
 near misses are reported, not ranked (a productive arm brakes near people more often: the metrics module). Every
 setting but the grid's first is also paired scene by scene against the first (:func:`~.paired.paired`: moving
-contacts, productivity, coverage, near misses and SSM violations with 95 % bootstrap intervals and sign tests) — list
-the shipped value first and each row says what changing it did on the same scenes.
+contacts, productivity, coverage, near misses, SSM violations and the near parts' guard with 95 % bootstrap intervals
+and sign tests) — list the shipped value first and each row says what changing it did on the same scenes.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ def training_scenes(seed: int, n: int) -> range:
 
 def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
     """A setting's figures over its runs (one per scene): moving contacts, scenes touched, moving near misses and
-    their seconds, productivity (segments over the references'), mean visible coverage and per family."""
+    their seconds, productivity (segments over the references'), mean visible coverage and per family, and the share
+    of the near parts' instants with no track near them (:func:`~.track_truth.pooled_near`; when measured)."""
     ref = sum(refs[r["seed"]] for r in runs)
     fam: dict[str, list[float]] = {}
     for r in runs:
@@ -95,15 +96,15 @@ def sweep_line(row: dict[str, Any]) -> str:
         f"{row['near_misses_moving']} ({row['near_moving_s']:.2f} s), SSM violations {row['ssm_violations']} "
         f"({row['ssm_violation_s']:.2f} s), productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
     )
+    if row.get("near_unguarded") is not None:
+        line += f", near parts unguarded {100 * row['near_unguarded']:.1f} %"
     if "paired_vs_first" not in row:
         return line
     c = row["paired_vs_first"]
-    if "near_unguarded_gap" in c:  # in points of the share of near part-instants with no track near them
-        gap = interval(c["near_unguarded_gap"], 1, 100)
-        line += f"; near parts unguarded {100 * row['near_unguarded']:.1f} % ({gap} points)"
+    near = f"; near parts unguarded {interval(c['near_unguarded_gap'], 1, 100)} points" if "near_unguarded" in c else ""
     return line + (
         f"\n      against the first setting: productivity {interval(c['productivity'])}, coverage "
-        f"{interval(c['coverage_avg'])}; "
+        f"{interval(c['coverage_avg'])}{near}; "
         f"scenes touched alone {c['scenes_touched_alone'][0]} vs {c['scenes_touched_alone'][1]} (p "
         f"{c['sign_test_p']:.3f}), with SSM violations {c['ssm_violations_scenes_alone'][0]} vs "
         f"{c['ssm_violations_scenes_alone'][1]} (p {c['ssm_violations_sign_test_p']:.3f})"
