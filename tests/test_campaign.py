@@ -9,7 +9,7 @@ from cease_model.arm import load_jaka_zu7
 from cease_model.cell import default_coos
 from cease_model.policies import make_policy, static_states, working_volume_points
 from cease_sim.campaign.metrics import NEAR_MISS_M, calibration_pairs, contacts
-from cease_sim.campaign.report import build
+from cease_sim.campaign.report import build, text_table
 from cease_sim.campaign.scenes import EVALUATION_START, FAMILIES, draw_scene, split
 from cease_sim.campaign.stats import bootstrap, poisson_rate, reliability, wilson
 from cease_sim.campaign.toml_out import dumps
@@ -182,10 +182,13 @@ def test_report_totals_and_worst_scenes(tmp_path):
     assert "near_parts" not in table[0]  # nor the near parts' guard
     runs[2] |= {"near_misses_moving": 3, "near_moving_s": 0.2}
     runs[3] |= {"near_misses_moving": 0, "near_moving_s": 0.0}
-    runs[2] |= {"near_arm_tracking": [12.0, 3.0, 0.5, 0.05]}
-    runs[3] |= {"near_arm_tracking": [0.0, 0.0, 0.0, 0.0]}
+    runs[2] |= {"near_arm_tracking": [12.0, 3.0, 0.5, 0.05], "near_arm_tracking_hands": [5.0, 2.0, 0.2, 0.02]}
+    runs[3] |= {"near_arm_tracking": [0.0, 0.0, 0.0, 0.0], "near_arm_tracking_hands": [0.0, 0.0, 0.0, 0.0]}
     report, table = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)
     p = report["policies"]["cease"]
     assert [(r["near_parts"], r["near_unguarded"]) for r in table] == [(12, 3), (0, 0)]
+    assert [(r["near_hand_parts"], r["near_hand_unguarded"]) for r in table] == [(5, 2), (0, 0)]
+    assert p["near_arm_tracking_hands"]["unguarded"] == 0.4
+    assert "the hands' 5: 40.0 %" in text_table(report)
     assert p["near_misses_moving"] == 3 and p["scenes_with_near_misses_moving"] == 1
     assert p["near_moving_s_per_scene"] == pytest.approx(0.1) and p["near_misses_moving_per_scene_ci95"][0] > 0

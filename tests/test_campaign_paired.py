@@ -72,6 +72,12 @@ def test_near_parts_unguarded_are_pooled_per_policy_and_paired_by_scene():
     gap = c["near_unguarded_gap"]  # shares of the pooled instants, not a mean of per-scene shares (+0.05)
     assert gap["diff"] == pytest.approx(6 / 60 - 3 / 160, abs=1e-4) and gap["ci95"][0] < gap["diff"] < gap["ci95"][1]
     assert "near parts unguarded 10.0 % vs 1.9 %, +8.1 [" in text({"fixed": c})
+    assert "near_hand_unguarded" not in c  # the hands' columns absent (a campaign from before they were split)
+    for r in table:  # the hands: CEASE 1 of 4 unguarded on every scene, fixed none of 4
+        r["near_hand_parts"], r["near_hand_unguarded"] = "4", "1" if r["policy"] == "cease" else "0"
+    c = paired(table, "cease", "fixed")
+    assert c["near_hand_unguarded"] == [0.25, 0.0] and c["near_hand_unguarded_gap"]["ci95"] == pytest.approx([0.25] * 2)
+    assert "near hands unguarded 25.0 % vs 0.0 %, +25.0 [+25.0, +25.0] points" in text({"fixed": c})
     for r in table:  # fixed leaves one more of 10 unguarded than CEASE on every scene, whatever CEASE's count
         r["near_parts"] = 10
         r["near_unguarded"] = r["seed"] % 3 + (r["policy"] == "fixed")

@@ -65,8 +65,9 @@ def test_a_tiny_campaign_writes_its_report(tmp_path):
     with (tmp_path / "runs.csv").open() as f:
         (row,) = list(csv.DictReader(f))
     assert row["policy"] == "static"  # and the run's near parts' guard, for `experiment compare` to pair
-    near = json.loads((tmp_path / "runs" / "10000-static.json").read_text())["near_arm_tracking"]
-    assert (int(row["near_parts"]), int(row["near_unguarded"])) == (near[0], near[1])
+    run = json.loads((tmp_path / "runs" / "10000-static.json").read_text())
+    for prefix, key in (("near", "near_arm_tracking"), ("near_hand", "near_arm_tracking_hands")):
+        assert (int(row[f"{prefix}_parts"]), int(row[f"{prefix}_unguarded"])) == tuple(run[key][:2])
     assert all((tmp_path / name).exists() for name in ("summary.csv", "table.txt", "contacts.png", "calibration.png"))
     assert report["worst"][0]["replay"].startswith("cease experiment campaign --n 1 --seed 10000 --policies static")
 

@@ -66,16 +66,16 @@ def test_each_setting_is_paired_against_the_first_on_the_same_scenes():
     assert "near_unguarded" not in second and "near parts" not in line  # runs from before the guard was measured
     for k, r in enumerate(shipped + faster):  # the guard: 2 of 10 near part-instants unguarded, then 1 of 10
         r["near_arm_tracking"] = [10.0, 2.0 if k < 6 else 1.0, 0.4, 0.02]
+        r["near_arm_tracking_hands"] = [4.0, 1.0 if k < 6 else 0.0, 0.1, 0.01]  # the hands: 1 of 4, then none
     first, second = sorted(
         setting_rows(scenes, refs + shipped + faster, [{"x": 0.0}, {"x": 1.0}]), key=lambda r: r["params"]["x"]
     )
     assert second["near_unguarded"] == 0.1 and second["paired_vs_first"]["near_unguarded"] == [0.1, 0.2]
-    assert sweep_line(first).endswith("near parts unguarded 20.0 %")
+    assert sweep_line(first).endswith("near parts unguarded 20.0 %, near hands unguarded 25.0 %")
     line = sweep_line(second)
-    assert (
-        "near parts unguarded 10.0 %\n" in line
-        and "coverage +0.000 [+0.000, +0.000]; near parts unguarded -10.0" in line
-    )
+    assert "near parts unguarded 10.0 %, near hands unguarded 0.0 %\n" in line
+    assert "coverage +0.000 [+0.000, +0.000]; near parts unguarded -10.0" in line
+    assert "; near hands unguarded -25.0 [-25.0, -25.0] points;" in line
 
 
 def test_overrides_reach_the_coos_parameters_and_the_cell():

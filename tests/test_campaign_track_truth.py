@@ -5,7 +5,7 @@ import pytest
 
 from cease_runtime.bus import Message, Node
 from cease_runtime.lockstep import LockstepTransport
-from cease_sim.campaign.track_truth import DT, FIELDS, TrackCalibration, near_text, pooled, pooled_near, text
+from cease_sim.campaign.track_truth import DT, FIELDS, HAND_KEY, TrackCalibration, near_text, pooled, pooled_near, text
 from cease_sim.human import PARTS, part_label
 from cease_sim.scenario import load_scenario, part_centres
 
@@ -83,19 +83,23 @@ def test_parts_near_the_arm_are_guarded_by_the_nearest_track_of_any_label(arm):
         return above + lo * up
 
     inside, edge, outside = at(0.1), at(0.29), at(0.31)  # NEAR 0.3 m: the first two count
-    truth = np.array([inside, edge, outside, [np.nan] * 3])
+    truth = np.array([edge, outside, inside, [np.nan] * 3])  # person 0's Body, right arm, right hand, left arm
     side = np.array([1.0, 0.0, 0.0])
     metric.guard(truth, np.array([inside + 0.14 * side, edge + 0.16 * side, outside + side]))  # GUARD 0.15 m
-    assert metric.near == pytest.approx([2, 1, 0.14, 0.14**2])
+    assert metric.near[0] == pytest.approx([2, 1, 0.14, 0.14**2])
+    assert metric.near[1] == pytest.approx([1, 0, 0.14, 0.14**2])  # the hands: the right hand alone, guarded
     other = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "other"), scenario, n, arm)
     other.q = metric.q
     other.guard(np.array([inside, edge]), np.array([inside + 0.02 * side, edge + 0.04 * side]))
     other.guard(np.array([inside]), np.zeros((0, 3)))  # no track at all: unguarded
-    assert other.near == pytest.approx([3, 1, 0.06, 0.02**2 + 0.04**2])
+    assert other.near[0] == pytest.approx([3, 1, 0.06, 0.02**2 + 0.04**2]) and not other.near[1].any()
     near = pooled_near([metric.summary(), other.summary()])  # pooled over part-instants, not averaged per run
     assert near == {"parts": 5, "unguarded": 0.4, "error_m": 0.0667, "error_rms_m": round(np.sqrt(0.0216 / 3), 4)}
-    text = near_text("cease", near)
+    hands = pooled_near([metric.summary(), other.summary()], HAND_KEY)
+    assert hands == {"parts": 1, "unguarded": 0.0, "error_m": 0.14, "error_rms_m": 0.14}
+    text = near_text("cease", near, hands)
     assert "5 part-instants, 40.0 % with no track within 0.15 m; the others' nearest track 6.7 cm (rms 8.5) off" in text
+    assert text.endswith("; the hands' 1: 0.0 %")
     assert pooled_near([metric.summary(), {}]) is None
 
 
@@ -114,4 +118,4 @@ def test_the_guard_is_counted_at_each_sces_message_once_the_arm_has_a_state(arm)
     from cease_model.geometry import capsule_clearance
 
     present = x[np.isfinite(x).all(axis=1)]
-    assert metric.near[0] == int((capsule_clearance(present, caps) < 0.3).sum())
+    assert metric.near[0, 0] == int((capsule_clearance(present, caps) < 0.3).sum())

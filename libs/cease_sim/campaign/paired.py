@@ -74,6 +74,7 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "coverage_avg_by_family": families,
         **{k: v for count, seconds, _ in EVENT_LABELS for k, v in events(pa, pb, count, seconds).items()},
         **near_guard(pa, pb),
+        **near_guard(pa, pb, "near_hand"),
     }
 
 
@@ -85,18 +86,21 @@ def _share_gap(unguarded_a: np.ndarray, parts_a: np.ndarray, unguarded_b: np.nda
     return _share(unguarded_a, parts_a) - _share(unguarded_b, parts_b)
 
 
-def near_guard(pa: list[Row], pb: list[Row]) -> dict[str, Any]:
-    """The share of the near parts' instants with no track near them (:mod:`.track_truth`), each policy's over the
-    scenes both ran (its instants pooled), and their difference with the scenes resampled together — a resample in
-    which a policy has no near part gives no difference and is left out of the interval. None when some row is from
-    before the guard was measured (e.g. pooled with an older campaign) or a policy had no part near the arm."""
-    if any(r.get(k) in (None, "") for r in pa + pb for k in ("near_parts", "near_unguarded")):
+def near_guard(pa: list[Row], pb: list[Row], prefix: str = "near") -> dict[str, Any]:
+    """The share of the near parts' instants with no track near them (:mod:`.track_truth`; ``prefix`` ``near_hand``:
+    the hands'), each policy's over the scenes both ran (its instants pooled), and their difference with the scenes
+    resampled together — a resample in which a policy has no near part gives no difference and is left out of the
+    interval. None when some row is from before the guard was measured (e.g. pooled with an older campaign) or a
+    policy had no part near the arm."""
+    keys = (f"{prefix}_unguarded", f"{prefix}_parts")
+    if any(r.get(k) in (None, "") for r in pa + pb for k in keys):
         return {}
-    cols = tuple(np.array([float(r[k]) for r in rows]) for rows in (pa, pb) for k in ("near_unguarded", "near_parts"))
+    cols = tuple(np.array([float(r[k]) for r in rows]) for rows in (pa, pb) for k in keys)
     if not cols[1].sum() or not cols[3].sum():
         return {}
     shares = [round(_share(*cols[:2]), 4), round(_share(*cols[2:]), 4)]
-    return {"near_unguarded": shares, "near_unguarded_gap": _rounded(_share_gap(*cols), bootstrap(cols, _share_gap))}
+    gap = _rounded(_share_gap(*cols), bootstrap(cols, _share_gap))
+    return {f"{prefix}_unguarded": shares, f"{prefix}_unguarded_gap": gap}
 
 
 def alone(a: np.ndarray, b: np.ndarray) -> tuple[int, int]:
@@ -153,9 +157,10 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
                     f" vs {c[f'{count}_scenes_alone'][1]} (sign test p {c[f'{count}_sign_test_p']:.3f}); s per scene "
                     f"{f(c[f'{seconds}_per_scene'])}"
                 )
-        if "near_unguarded" in c:
-            (a, b), gap = c["near_unguarded"], f(c["near_unguarded_gap"], 1, 100)
-            lines.append(f"             near parts unguarded {100 * a:.1f} % vs {100 * b:.1f} %, {gap} points")
+        for prefix, what in (("near", "near parts"), ("near_hand", "near hands")):
+            if f"{prefix}_unguarded" in c:
+                (a, b), gap = c[f"{prefix}_unguarded"], f(c[f"{prefix}_unguarded_gap"], 1, 100)
+                lines.append(f"             {what} unguarded {100 * a:.1f} % vs {100 * b:.1f} %, {gap} points")
     return "\n".join(lines)
 
 

@@ -14,7 +14,7 @@ from .metrics import pooled_seconds, seconds_text
 from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
-from .track_truth import near_text, pooled_near
+from .track_truth import HAND_KEY, NEAR_KEY, near_text, pooled_near
 from .track_truth import pooled as pooled_track_calibration
 from .track_truth import text as track_calibration_text
 
@@ -22,8 +22,8 @@ ROW_FIELDS = [
     *("seed", "family", "task", "policy", "contacts_moving", "contact_moving_s", "contacts_stopped"),
     *("contact_stopped_s", "first_contact_s", "min_separation_m", "stopped_s", "held_s", "segments"),
     *("reference_segments", "productivity", "coverage_avg", "replans", "stops", "near_misses_moving"),
-    *("near_moving_s", "ssm_violations", "ssm_violation_s", "near_parts", "near_unguarded", "rejected_total"),
-    "wall_s",
+    *("near_moving_s", "ssm_violations", "ssm_violation_s", "near_parts", "near_unguarded", "near_hand_parts"),
+    *("near_hand_unguarded", "rejected_total", "wall_s"),
 ]
 
 
@@ -52,10 +52,13 @@ def rows(scenes: list[dict[str, Any]], runs: list[dict[str, Any]], policies: lis
 
 def near_counts(run: dict[str, Any]) -> dict[str, int]:
     """A run's near parts' guard (:mod:`.track_truth`) as row fields: ``near_parts``, the part-instants within
-    ``NEAR`` of the arm, and ``near_unguarded``, those with no track within ``GUARD``; none for a run from before it
-    was measured."""
-    near = run.get("near_arm_tracking")
-    return {} if near is None else {"near_parts": int(near[0]), "near_unguarded": int(near[1])}
+    ``NEAR`` of the arm, and ``near_unguarded``, those with no track within ``GUARD``; ``near_hand_…`` the same of
+    the hands; none for a run from before each was measured."""
+    out = {}
+    for prefix, key in (("near", NEAR_KEY), ("near_hand", HAND_KEY)):
+        if key in run:
+            out |= {f"{prefix}_parts": int(run[key][0]), f"{prefix}_unguarded": int(run[key][1])}
+    return out
 
 
 def _ci(pair: tuple[float, float]) -> list[float]:
@@ -103,7 +106,8 @@ def policy_summary(table: list[dict[str, Any]], runs: list[dict[str, Any]]) -> d
         "near_miss_rate": round(float(pairs[:, 1].mean()), 4) if len(pairs) else None,
         "wall_s_per_scene": round(float(np.mean([r["wall_s"] for r in runs])), 1),
         "track_calibration": pooled_track_calibration(runs),
-        "near_arm_tracking": pooled_near(runs),
+        NEAR_KEY: pooled_near(runs),
+        HAND_KEY: pooled_near(runs, HAND_KEY),
         "ssm_lost_s_per_scene": pooled_seconds(runs, "ssm_lost_s"),
         "mode_s_per_scene": pooled_seconds(runs, "mode_s"),
         "held_by_s_per_scene": pooled_seconds(runs, "held_by_s"),
@@ -223,8 +227,8 @@ def text_table(report: dict[str, Any]) -> str:
     for name, p in report["policies"].items():
         if p.get("track_calibration"):
             lines.append(track_calibration_text(name, p["track_calibration"]))
-        if p.get("near_arm_tracking"):
-            lines.append(near_text(name, p["near_arm_tracking"]))
+        if p.get(NEAR_KEY):
+            lines.append(near_text(name, p[NEAR_KEY], p.get(HAND_KEY)))
         if p.get("mode_s_per_scene"):
             lines.append(seconds_text(name, "the arm driver's time by mode", p["mode_s_per_scene"]))
         if p.get("held_by_s_per_scene"):

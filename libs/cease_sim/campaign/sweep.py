@@ -20,7 +20,9 @@ from .paired import interval, paired
 from .report import rows as table_rows
 from .runner import REFERENCE, Job, run_all
 from .scenes import EVALUATION_START, FAMILIES, split, write_scene
-from .track_truth import pooled_near
+from .track_truth import HAND_KEY, NEAR_KEY, pooled_near
+
+GUARDS = (("near", NEAR_KEY, "near parts"), ("near_hand", HAND_KEY, "near hands"))  # the guard's figures, as paired
 
 MIN_PRODUCTIVITY = 0.8
 
@@ -36,7 +38,8 @@ def training_scenes(seed: int, n: int) -> range:
 def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
     """A setting's figures over its runs (one per scene): moving contacts, scenes touched, moving near misses and
     their seconds, productivity (segments over the references'), mean visible coverage and per family, and the share
-    of the near parts' instants with no track near them (:func:`~.track_truth.pooled_near`; when measured)."""
+    of the near parts' (and the hands') instants with no track near them (:func:`~.track_truth.pooled_near`; when
+    measured)."""
     ref = sum(refs[r["seed"]] for r in runs)
     fam: dict[str, list[float]] = {}
     for r in runs:
@@ -52,7 +55,7 @@ def score(runs: list[dict[str, Any]], refs: dict[int, int]) -> dict[str, Any]:
         "productivity": round(sum(r["segments"] for r in runs) / ref, 4) if ref else None,
         "coverage_avg": round(float(np.mean([r["coverage"]["Avg"] for r in runs])), 4),
         "families": {k: round(float(np.mean(v)), 4) for k, v in sorted(fam.items())},
-        **({"near_unguarded": near["unguarded"]} if (near := pooled_near(runs)) else {}),
+        **{f"{prefix}_unguarded": g["unguarded"] for prefix, key, _ in GUARDS if (g := pooled_near(runs, key))},
     }
 
 
@@ -96,12 +99,17 @@ def sweep_line(row: dict[str, Any]) -> str:
         f"{row['near_misses_moving']} ({row['near_moving_s']:.2f} s), SSM violations {row['ssm_violations']} "
         f"({row['ssm_violation_s']:.2f} s), productivity {prod}, coverage {row['coverage_avg']:.3f} ({fam})"
     )
-    if row.get("near_unguarded") is not None:
-        line += f", near parts unguarded {100 * row['near_unguarded']:.1f} %"
+    for prefix, _, what in GUARDS:
+        if row.get(f"{prefix}_unguarded") is not None:
+            line += f", {what} unguarded {100 * row[f'{prefix}_unguarded']:.1f} %"
     if "paired_vs_first" not in row:
         return line
     c = row["paired_vs_first"]
-    near = f"; near parts unguarded {interval(c['near_unguarded_gap'], 1, 100)} points" if "near_unguarded" in c else ""
+    near = "".join(
+        f"; {what} unguarded {interval(c[f'{prefix}_unguarded_gap'], 1, 100)} points"
+        for prefix, _, what in GUARDS
+        if f"{prefix}_unguarded" in c
+    )
     return line + (
         f"\n      against the first setting: productivity {interval(c['productivity'])}, coverage "
         f"{interval(c['coverage_avg'])}{near}; "

@@ -9,7 +9,9 @@ scenario's part centres (the mean of a part's capsule axis ends), velocities by 
 Beside it, how well the parts that matter most are guarded: at the same instants, every part whose centre is within
 :data:`NEAR` of the arm (the last joint state's capsules) and whether some track — of any label: SSM and the planner
 keep away from every SCE, whoever's — lies within :data:`GUARD` of it, and for those guarded how far the nearest
-one is (a distance capped at :data:`GUARD`, not the part's own track's error)."""
+one is (a distance capped at :data:`GUARD`, not the part's own track's error) — over all parts, and over the hands
+alone (:data:`HAND_KEY`: the parts that reach the arm; a torso's or an arm's centre seen in part is tracked off
+with a σ to match, and their envelopes in SSM are segments, so the centres' distance overstates what it costs)."""
 
 from __future__ import annotations
 
@@ -31,6 +33,8 @@ FIELDS = ("axes", "x_sq", "x_beyond", "v_sq", "v_beyond")  # per part name: the 
 NEAR = 0.3  # m: a part whose centre is this near the arm's surface is one SSM and the planner must have a track of
 GUARD = 0.15  # m: a track this near it guards it (diagnose's ``track_error``)
 NEAR_FIELDS = ("parts", "unguarded", "error", "error_sq")  # sums; error: a guarded part's distance to its nearest track
+NEAR_KEY, HAND_KEY = "near_arm_tracking", "near_arm_tracking_hands"  # a run's sums: all parts, the hands alone
+HANDS = tuple(PARTS.index(name) for name in ("RH", "LH"))
 
 
 @dataclass
@@ -42,7 +46,7 @@ class TrackCalibration:
     n_parts: int
     arm: ArmModel | None = None  # for the near parts' guard (none: not measured)
     sums: dict[str, np.ndarray] = field(default_factory=lambda: {name: np.zeros(len(FIELDS)) for name in PARTS})
-    near: np.ndarray = field(default_factory=lambda: np.zeros(len(NEAR_FIELDS)))
+    near: np.ndarray = field(default_factory=lambda: np.zeros((2, len(NEAR_FIELDS))))  # all parts, the hands
     q: np.ndarray | None = None  # the last joint state
 
     def __post_init__(self) -> None:
@@ -74,19 +78,25 @@ class TrackCalibration:
 
     def guard(self, truth: np.ndarray, tracked: np.ndarray) -> None:
         """Count the parts within :data:`NEAR` of the arm, those with no track within :data:`GUARD`, and the guarded
-        ones' distances to their nearest track."""
-        present = truth[np.isfinite(truth).all(axis=1)]
-        close = present[capsule_clearance(present, self.arm.capsules_at(self.q)) < NEAR]
-        if not len(close):
+        ones' distances to their nearest track: over all parts, then the hands."""
+        ids = np.flatnonzero(np.isfinite(truth).all(axis=1))
+        ids = ids[capsule_clearance(truth[ids], self.arm.capsules_at(self.q)) < NEAR]
+        if not len(ids):
             return
-        gap = np.linalg.norm(close[:, None] - tracked[None], axis=-1).min(axis=1, initial=np.inf)
-        guarded = gap[gap < GUARD]
-        self.near += (len(close), len(close) - len(guarded), guarded.sum(), guarded @ guarded)
+        gap = np.linalg.norm(truth[ids][:, None] - tracked[None], axis=-1).min(axis=1, initial=np.inf)
+        hand = np.isin(label_part(ids + 1)[1], HANDS)
+        for row, mine in enumerate((gap, gap[hand])):
+            guarded = mine[mine < GUARD]
+            self.near[row] += (len(mine), len(mine) - len(guarded), guarded.sum(), guarded @ guarded)
 
     def summary(self) -> dict[str, Any]:
         """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
         out = {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
-        return out | ({"near_arm_tracking": [round(float(s), 6) for s in self.near]} if self.arm is not None else {})
+        if self.arm is None:
+            return out
+        return out | {
+            key: [round(float(s), 6) for s in sums] for key, sums in zip((NEAR_KEY, HAND_KEY), self.near, strict=True)
+        }
 
 
 def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None]] | None:
@@ -112,13 +122,13 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, dict[str, float | int | None
     return {name: figures(s) for name, s in per.items()}
 
 
-def pooled_near(runs: list[dict[str, Any]]) -> dict[str, float | int | None] | None:
-    """The parts within :data:`NEAR` of the arm over ``runs``: how many part-instants, the share with no track within
-    :data:`GUARD`, and the guarded parts' mean and rms distance to their nearest track (m); ``None`` if some run was
-    made before it was measured."""
-    if not runs or any("near_arm_tracking" not in r for r in runs):
+def pooled_near(runs: list[dict[str, Any]], key: str = NEAR_KEY) -> dict[str, float | int | None] | None:
+    """The parts within :data:`NEAR` of the arm over ``runs`` (``key``: all parts, or :data:`HAND_KEY` the hands):
+    how many part-instants, the share with no track within :data:`GUARD`, and the guarded parts' mean and rms distance
+    to their nearest track (m); ``None`` if some run was made before it was measured."""
+    if not runs or any(key not in r for r in runs):
         return None
-    n, unguarded, err, err_sq = np.sum([r["near_arm_tracking"] for r in runs], axis=0)
+    n, unguarded, err, err_sq = np.sum([r[key] for r in runs], axis=0)
     guarded = n - unguarded
     return {
         "parts": int(n),
@@ -128,15 +138,18 @@ def pooled_near(runs: list[dict[str, Any]]) -> dict[str, float | int | None] | N
     }
 
 
-def near_text(policy: str, near: dict[str, Any]) -> str:
-    """One line per policy: the near parts' guard (:func:`pooled_near`)."""
+def near_text(policy: str, near: dict[str, Any], hands: dict[str, Any] | None = None) -> str:
+    """One line per policy: the near parts' guard (:func:`pooled_near`), and the hands' share when measured."""
     if not near["parts"]:
         return f"{policy:7s} parts within {NEAR:g} m of the arm: none"
     error = "–" if near["error_m"] is None else f"{100 * near['error_m']:.1f} cm (rms {100 * near['error_rms_m']:.1f})"
-    return (
+    line = (
         f"{policy:7s} parts within {NEAR:g} m of the arm: {near['parts']} part-instants, "
         f"{100 * near['unguarded']:.1f} % with no track within {GUARD:g} m; the others' nearest track {error} off"
     )
+    if hands and hands["parts"]:
+        line += f"; the hands' {hands['parts']}: {100 * hands['unguarded']:.1f} %"
+    return line
 
 
 def text(policy: str, calibration: dict[str, dict[str, Any]]) -> str:
