@@ -189,6 +189,11 @@ def test_report_totals_and_worst_scenes(tmp_path):
     assert [(r["near_parts"], r["near_unguarded"]) for r in table] == [(12, 3), (0, 0)]
     assert [(r["near_hand_parts"], r["near_hand_unguarded"]) for r in table] == [(5, 2), (0, 0)]
     assert p["near_arm_tracking_hands"]["unguarded"] == 0.4
-    assert "the hands' 5: 40.0 %" in text_table(report)
+    assert "the hands: 5 part-instants, 40.0 % unguarded" in text_table(report)
+    for r in runs[2:]:  # runs from before the hands were counted apart (15900's)
+        del r["near_arm_tracking_hands"]
+    report, table = build(scenes, runs, ["cease"], {"duration_s": 4.0}, tmp_path)
+    assert "near_parts" in table[0] and "near_hand_parts" not in table[0]
+    assert report["policies"]["cease"]["near_arm_tracking_hands"] is None and "hands" not in text_table(report)
     assert p["near_misses_moving"] == 3 and p["scenes_with_near_misses_moving"] == 1
     assert p["near_moving_s_per_scene"] == pytest.approx(0.1) and p["near_misses_moving_per_scene_ci95"][0] > 0

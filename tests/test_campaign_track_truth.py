@@ -99,7 +99,15 @@ def test_parts_near_the_arm_are_guarded_by_the_nearest_track_of_any_label(arm):
     assert hands == {"parts": 1, "unguarded": 0.0, "error_m": 0.14, "error_rms_m": 0.14}
     text = near_text("cease", near, hands)
     assert "5 part-instants, 40.0 % with no track within 0.15 m; the others' nearest track 6.7 cm (rms 8.5) off" in text
-    assert text.endswith("; the hands' 1: 0.0 %")
+    assert text.endswith("; the hands: 1 part-instants, 0.0 % unguarded")
+    assert near_text("cease", near, {**hands, "parts": 0}).endswith("; the hands: 0 part-instants, none near")
+    assert "hands" not in near_text("cease", near)  # not measured (a run from before)
+    two = TrackCalibration(Node(LockstepTransport(), "sim", "experiment", "two"), scenario, 2 * len(PARTS), arm)
+    two.q = metric.q
+    truth = np.full((2 * len(PARTS), 3), np.nan)  # person 1's parts: ids 6–10, its left hand id 10 (row 9)
+    truth[[5, 6, 9]] = inside  # person 1's Body, right arm and left hand, all near
+    two.guard(truth, np.array([inside + 0.2 * side]))  # no track within 0.15 m: all three unguarded
+    assert two.near[0] == pytest.approx([3, 3, 0, 0]) and two.near[1] == pytest.approx([1, 1, 0, 0])
     assert pooled_near([metric.summary(), {}]) is None
 
 

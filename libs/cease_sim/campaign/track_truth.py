@@ -90,7 +90,8 @@ class TrackCalibration:
             self.near[row] += (len(mine), len(mine) - len(guarded), guarded.sum(), guarded @ guarded)
 
     def summary(self) -> dict[str, Any]:
-        """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`)."""
+        """``track_calibration``: the sums per part name (pooled over runs by :func:`pooled`); with the arm, the near
+        parts' guard's sums under :data:`NEAR_KEY` and the hands' under :data:`HAND_KEY` (:func:`pooled_near`)."""
         out = {"track_calibration": {name: [round(float(s), 4) for s in sums] for name, sums in self.sums.items()}}
         if self.arm is None:
             return out
@@ -147,8 +148,9 @@ def near_text(policy: str, near: dict[str, Any], hands: dict[str, Any] | None = 
         f"{policy:7s} parts within {NEAR:g} m of the arm: {near['parts']} part-instants, "
         f"{100 * near['unguarded']:.1f} % with no track within {GUARD:g} m; the others' nearest track {error} off"
     )
-    if hands and hands["parts"]:
-        line += f"; the hands' {hands['parts']}: {100 * hands['unguarded']:.1f} %"
+    if hands is not None:
+        unguarded = f"{100 * hands['unguarded']:.1f} % unguarded" if hands["parts"] else "none near"
+        line += f"; the hands: {hands['parts']} part-instants, {unguarded}"
     return line
 
 
