@@ -15,6 +15,7 @@ import numpy as np
 from scipy import stats
 
 from .stats import bootstrap
+from .track_truth import GUARDS
 
 Row = dict[str, Any]
 EVENT_LABELS = (  # events counted per run: (count, seconds, label)
@@ -73,8 +74,7 @@ def paired(table: list[Row], a: str, b: str) -> dict[str, Any]:
         "coverage_avg": _rounded(coverage.mean(), bootstrap((coverage,), np.mean)),
         "coverage_avg_by_family": families,
         **{k: v for count, seconds, _ in EVENT_LABELS for k, v in events(pa, pb, count, seconds).items()},
-        **near_guard(pa, pb),
-        **near_guard(pa, pb, "near_hand"),
+        **{k: v for prefix, _, _ in GUARDS for k, v in near_guard(pa, pb, prefix).items()},
     }
 
 
@@ -157,7 +157,7 @@ def text(comparisons_: dict[str, dict[str, Any]], policy: str = "cease") -> str:
                     f" vs {c[f'{count}_scenes_alone'][1]} (sign test p {c[f'{count}_sign_test_p']:.3f}); s per scene "
                     f"{f(c[f'{seconds}_per_scene'])}"
                 )
-        for prefix, what in (("near", "near parts"), ("near_hand", "near hands")):
+        for prefix, _, what in GUARDS:
             if f"{prefix}_unguarded" in c:
                 (a, b), gap = c[f"{prefix}_unguarded"], f(c[f"{prefix}_unguarded_gap"], 1, 100)
                 lines.append(f"             {what} unguarded {100 * a:.1f} % vs {100 * b:.1f} %, {gap} points")

@@ -14,7 +14,7 @@ from .metrics import pooled_seconds, seconds_text
 from .paired import EVENT_LABELS, comparisons
 from .paired import text as paired_text
 from .stats import bootstrap, poisson_rate, reliability, wilson
-from .track_truth import HAND_KEY, NEAR_KEY, near_text, pooled_near
+from .track_truth import GUARDS, HAND_KEY, NEAR_KEY, near_text, pooled_near
 from .track_truth import pooled as pooled_track_calibration
 from .track_truth import text as track_calibration_text
 
@@ -55,7 +55,7 @@ def near_counts(run: dict[str, Any]) -> dict[str, int]:
     ``NEAR`` of the arm, and ``near_unguarded``, those with no track within ``GUARD``; ``near_hand_…`` the same of
     the hands; none for a run from before each was measured."""
     out = {}
-    for prefix, key in (("near", NEAR_KEY), ("near_hand", HAND_KEY)):
+    for prefix, key, _ in GUARDS:
         if key in run:
             out |= {f"{prefix}_parts": int(run[key][0]), f"{prefix}_unguarded": int(run[key][1])}
     return out

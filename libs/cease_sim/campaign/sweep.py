@@ -20,9 +20,7 @@ from .paired import interval, paired
 from .report import rows as table_rows
 from .runner import REFERENCE, Job, run_all
 from .scenes import EVALUATION_START, FAMILIES, split, write_scene
-from .track_truth import HAND_KEY, NEAR_KEY, pooled_near
-
-GUARDS = (("near", NEAR_KEY, "near parts"), ("near_hand", HAND_KEY, "near hands"))  # the guard's figures, as paired
+from .track_truth import GUARDS, pooled_near
 
 MIN_PRODUCTIVITY = 0.8
 

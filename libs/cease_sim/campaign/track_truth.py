@@ -35,6 +35,7 @@ GUARD = 0.15  # m: a track this near it guards it (diagnose's ``track_error``)
 NEAR_FIELDS = ("parts", "unguarded", "error", "error_sq")  # sums; error: a guarded part's distance to its nearest track
 NEAR_KEY, HAND_KEY = "near_arm_tracking", "near_arm_tracking_hands"  # a run's sums: all parts, the hands alone
 HANDS = tuple(PARTS.index(name) for name in ("RH", "LH"))
+GUARDS = (("near", NEAR_KEY, "near parts"), ("near_hand", HAND_KEY, "near hands"))  # row prefix, run key, label
 
 
 @dataclass
